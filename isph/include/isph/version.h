@@ -1,0 +1,4 @@
+#pragma once
+namespace isph {
+const char *version();
+} // namespace isph
