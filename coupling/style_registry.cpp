@@ -7,6 +7,8 @@
 // nothing is copied out of LIGGGHTS, and the table is used exactly as Modify uses it itself.
 #include "style_registry.h"
 
+#include "fix_isph_fluid.h"
+
 #include "comm.h"
 #include "error.h"
 #include "fix_multisphere.h"
@@ -59,8 +61,8 @@ bool has_fix_style(LAMMPS_NS::LAMMPS *lmp, const std::string &name) {
 }
 
 void register_styles(LAMMPS_NS::LAMMPS *lmp) {
-  // style name <-> file <-> class, one line each (DESIGN.md: fix isph/fluid lives in
-  // styles/fix_isph_fluid.{h,cpp} as FixIsphFluid).
+  // style name <-> file <-> class, one line each.
+  register_fix_style(lmp, "isph/fluid", &create<FixIsphFluid>); // styles/fix_isph_fluid.{h,cpp}
 
   register_fix_style(lmp, "multisphere", &create_serial_multisphere<LAMMPS_NS::FixMultisphere>);
   register_fix_style(lmp, "multisphere/nointegration",

@@ -1,0 +1,378 @@
+#include "fix_isph_fluid.h"
+
+#include "isph/fluid_solver.h"
+#include "isph/output.h"
+
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "region.h"
+#include "update.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+using namespace LAMMPS_NS;
+
+namespace isphdem {
+
+namespace {
+
+// Thermo outputs f_ID[1..N], in this order.
+enum Global {
+  g_fluid_particles = 1,
+  g_volume,
+  g_kinetic_energy,
+  g_max_speed,
+  g_ppe_iterations,
+  g_ppe_residual,
+  g_fluid_time,
+  g_density_error,
+  g_count = g_density_error
+};
+
+const char *face_names[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zhi"};
+
+} // namespace
+
+const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
+  static const std::vector<KeywordDoc> table = {
+      {"spacing", "r0", "required", "initial particle distance r0 (length)"},
+      {"rho", "value", "required", "fluid density rho_f (mass/length^3)"},
+      {"nu", "value", "required", "kinematic viscosity nu_f (length^2/time)"},
+      {"gravity", "gx gy gz", "required", "gravitational acceleration g (length/time^2)"},
+      {"fill", "region-ID ...", "required", "LIGGGHTS regions filled with water at start"},
+      {"every", "N", "1", "one fluid step every N DEM steps: dt_ISPH = N dt"},
+      {"gamma", "value", "0.01", "relaxation coefficient of the stabilized PPE, Eq. (31)"},
+      {"smoothing", "h/r0", "1.2", "smoothing length h in units of r0; r_e = 2h"},
+      {"wall", "face ...", "none", "box faces (xlo xhi ylo yhi zlo zhi) carrying wall layers"},
+      {"wall_condition", "noslip|slip", "noslip", "velocity condition of walls (viscous term)"},
+      {"wall_layers", "N", "ceil(r_e/r0)", "layers of wall particles outside each wall face"},
+      {"solid", "region-ID ...", "none", "regions turned into fixed wall particles (obstacles)"},
+      {"free_surface", "ratio", "0.95", "density ratio below which p = 0 (free surface)"},
+      {"pressure_gradient", "corrected|symmetric|difference", "corrected",
+       "pressure gradient of the corrector (symmetric is the paper's Eq. (29))"},
+      {"ppe_solver", "eigen-cg|eigen-ic", "eigen-cg", "linear solver of the PPE"},
+      {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
+      {"ppe_maxiter", "N", "1000", "iteration limit of the PPE solve"},
+      {"dt_check", "warn|error|off", "warn", "what to do when dt_ISPH exceeds the CFL/viscous limit"},
+      {"cfl", "value", "0.25", "CFL number: dt_ISPH <= cfl h / max speed"},
+      {"sort_every", "N", "10", "reorder particles by cell every N fluid steps (0: never)"},
+      {"output_every", "N", "0", "write HDF5/XDMF every N fluid steps (0: never)"},
+      {"output_path", "dir", "isph_output", "folder of the fluid output"},
+  };
+  return table;
+}
+
+FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg) {
+  vector_flag = 1;
+  size_vector = g_count;
+  global_freq = 1;
+  extvector = 0;
+
+  isph::FluidSettings settings;
+  parse(narg, arg, settings);
+  try {
+    solver_ = std::make_unique<isph::FluidSolver>(settings);
+  } catch (const std::exception &e) {
+    error->all(FLERR, (std::string("fix isph/fluid: ") + e.what()).c_str());
+  }
+  build_fluid(settings);
+  if (output_every_ > 0) {
+    // Until the fluid is decomposed over ranks (the MPI work), every rank holds the whole
+    // fluid; rank 0 writes it.
+    MPI_Comm comm_out;
+    MPI_Comm_split(world, comm->me == 0 ? 0 : MPI_UNDEFINED, 0, &comm_out);
+    if (comm->me == 0) {
+      try {
+        output_ = std::make_unique<isph::OutputWriter>(output_path_, "fluid", comm_out);
+      } catch (const std::exception &e) {
+        error->one(FLERR, (std::string("fix isph/fluid: output_path: ") + e.what()).c_str());
+      }
+    }
+  }
+}
+
+FixIsphFluid::~FixIsphFluid() = default;
+
+void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
+  const std::string prefix = "fix isph/fluid: ";
+  auto fail = [&](const std::string &message) { error->all(FLERR, (prefix + message).c_str()); };
+  auto number = [&](int k, const char *keyword) {
+    if (k >= narg) fail(std::string("keyword '") + keyword + "' is missing its value");
+    char *end = nullptr;
+    const double v = std::strtod(arg[k], &end);
+    if (end == arg[k] || *end != '\0')
+      fail(std::string("keyword '") + keyword + "' expects a number, got '" + arg[k] + "'");
+    return v;
+  };
+  auto integer = [&](int k, const char *keyword) {
+    const double v = number(k, keyword);
+    if (v != std::floor(v)) fail(std::string("keyword '") + keyword + "' expects an integer");
+    return static_cast<int>(v);
+  };
+  auto word = [&](int k, const char *keyword) -> std::string {
+    if (k >= narg) fail(std::string("keyword '") + keyword + "' is missing its value");
+    return arg[k];
+  };
+  auto is_keyword = [&](const char *w) {
+    for (const auto &row : keyword_table())
+      if (std::strcmp(row.name, w) == 0) return true;
+    return false;
+  };
+  // A list of words up to the next keyword.
+  auto words = [&](int &k, const char *keyword) {
+    std::vector<std::string> list;
+    while (k < narg && !is_keyword(arg[k])) list.emplace_back(arg[k++]);
+    if (list.empty()) fail(std::string("keyword '") + keyword + "' expects at least one value");
+    return list;
+  };
+
+  bool have_spacing = false, have_rho = false, have_nu = false, have_gravity = false;
+  int k = 3;
+  while (k < narg) {
+    const std::string key = arg[k++];
+    if (key == "spacing") { s.spacing = number(k++, "spacing"); have_spacing = true; }
+    else if (key == "rho") { s.density = number(k++, "rho"); have_rho = true; }
+    else if (key == "nu") { s.viscosity = number(k++, "nu"); have_nu = true; }
+    else if (key == "gravity") {
+      s.gravity = isph::Vec3(number(k, "gravity"), number(k + 1, "gravity"), number(k + 2, "gravity"));
+      k += 3;
+      have_gravity = true;
+    }
+    else if (key == "fill") fill_regions_ = words(k, "fill");
+    else if (key == "solid") solid_regions_ = words(k, "solid");
+    else if (key == "every") {
+      every_ = integer(k++, "every");
+      if (every_ < 1) fail("keyword 'every' expects N >= 1");
+    }
+    else if (key == "gamma") s.gamma = number(k++, "gamma");
+    else if (key == "smoothing") s.smoothing_ratio = number(k++, "smoothing");
+    else if (key == "wall") {
+      for (const auto &face : words(k, "wall")) {
+        int f = -1;
+        for (int i = 0; i < 6; ++i) if (face == face_names[i]) f = i;
+        if (f < 0) fail("keyword 'wall' expects faces among xlo xhi ylo yhi zlo zhi, got '" + face + "'");
+        s.wall[f] = true;
+      }
+    }
+    else if (key == "wall_condition") {
+      const std::string w = word(k++, "wall_condition");
+      if (w == "noslip") s.no_slip = true;
+      else if (w == "slip") s.no_slip = false;
+      else fail("keyword 'wall_condition' expects noslip or slip, got '" + w + "'");
+    }
+    else if (key == "wall_layers") s.wall_layers = integer(k++, "wall_layers");
+    else if (key == "free_surface") s.free_surface_ratio = number(k++, "free_surface");
+    else if (key == "pressure_gradient") {
+      const std::string w = word(k++, "pressure_gradient");
+      if (w == "corrected") s.pressure_gradient = isph::GradientForm::corrected;
+      else if (w == "symmetric") s.pressure_gradient = isph::GradientForm::symmetric;
+      else if (w == "difference") s.pressure_gradient = isph::GradientForm::difference;
+      else fail("keyword 'pressure_gradient' expects corrected, symmetric or difference, got '" + w + "'");
+    }
+    else if (key == "ppe_solver") {
+      s.ppe_solver = word(k++, "ppe_solver");
+      bool known = false;
+      std::string valid;
+      for (const auto &name : isph::pressure_solver_names()) {
+        known = known || name == s.ppe_solver;
+        valid += " " + name;
+      }
+      if (!known) fail("keyword 'ppe_solver' expects one of" + valid + ", got '" + s.ppe_solver + "'");
+    }
+    else if (key == "ppe_tol") s.ppe.tolerance = number(k++, "ppe_tol");
+    else if (key == "ppe_maxiter") s.ppe.max_iterations = integer(k++, "ppe_maxiter");
+    else if (key == "dt_check") {
+      const std::string w = word(k++, "dt_check");
+      if (w == "warn") s.dt_check = isph::TimeStepCheck::warn;
+      else if (w == "error") s.dt_check = isph::TimeStepCheck::error;
+      else if (w == "off") s.dt_check = isph::TimeStepCheck::off;
+      else fail("keyword 'dt_check' expects warn, error or off, got '" + w + "'");
+    }
+    else if (key == "cfl") s.cfl = number(k++, "cfl");
+    else if (key == "sort_every") s.sort_every = integer(k++, "sort_every");
+    else if (key == "output_every") output_every_ = integer(k++, "output_every");
+    else if (key == "output_path") output_path_ = word(k++, "output_path");
+    else {
+      std::string valid;
+      for (const auto &row : keyword_table()) valid += std::string(" ") + row.name;
+      fail("unknown keyword '" + key + "'; valid keywords:" + valid);
+    }
+  }
+  if (!have_spacing) fail("keyword 'spacing' is required (spacing r0)");
+  if (!have_rho) fail("keyword 'rho' is required (rho value)");
+  if (!have_nu) fail("keyword 'nu' is required (nu value)");
+  if (!have_gravity) fail("keyword 'gravity' is required (gravity gx gy gz)");
+  if (fill_regions_.empty()) fail("keyword 'fill' is required (fill region-ID ...)");
+  if (s.ppe.tolerance <= 0.0) fail("keyword 'ppe_tol' expects a value > 0");
+  if (s.ppe.max_iterations < 1) fail("keyword 'ppe_maxiter' expects N >= 1");
+  if (output_every_ < 0) fail("keyword 'output_every' expects N >= 0");
+  if (s.cfl <= 0.0) fail("keyword 'cfl' expects a value > 0");
+
+  // The fluid domain is the LIGGGHTS box.
+  s.dimension = domain->dimension;
+  s.box.lo = isph::Vec3(domain->boxlo[0], domain->boxlo[1], domain->boxlo[2]);
+  s.box.hi = isph::Vec3(domain->boxhi[0], domain->boxhi[1], domain->boxhi[2]);
+  s.box.periodic = {domain->xperiodic != 0, domain->yperiodic != 0,
+                    s.dimension == 3 && domain->zperiodic != 0};
+  if (s.dimension == 2 && s.gravity.z != 0.0)
+    fail("keyword 'gravity': a 2-d fluid lies in the x-y plane, gz must be 0");
+}
+
+void FixIsphFluid::build_fluid(const isph::FluidSettings &s) {
+  auto region = [&](const std::string &name) {
+    const int index = domain->find_region(name.c_str());
+    if (index < 0)
+      error->all(FLERR, ("fix isph/fluid: region '" + name + "' does not exist").c_str());
+    return domain->regions[index];
+  };
+  std::vector<Region *> fill, solid;
+  for (const auto &name : fill_regions_) fill.push_back(region(name));
+  for (const auto &name : solid_regions_) solid.push_back(region(name));
+  auto inside_any = [](const std::vector<Region *> &regions, const isph::Vec3 &r) {
+    for (auto *reg : regions)
+      if (reg->match(r.x, r.y, r.z)) return true;
+    return false;
+  };
+  const std::size_t fluid = solver_->fill([&](const isph::Vec3 &r) {
+    return inside_any(fill, r) && !inside_any(solid, r);
+  });
+  if (fluid == 0) error->all(FLERR, "fix isph/fluid: the fill regions hold no lattice site of the box");
+  solver_->build_walls();
+  if (!solid.empty()) solver_->add_solid([&](const isph::Vec3 &r) { return inside_any(solid, r); });
+  (void)s;
+}
+
+int FixIsphFluid::setmask() { return LAMMPS_NS::FixConst::END_OF_STEP; }
+
+void FixIsphFluid::init() {
+  if (comm->nprocs > 1 && comm->me == 0 && !reported_)
+    error->warning(FLERR, "fix isph/fluid: the fluid is not yet decomposed over MPI ranks; "
+                          "every rank computes the whole fluid");
+}
+
+void FixIsphFluid::setup(int) {
+  if (!reported_) {
+    report_settings();
+    solver_->update_neighbours_and_density();
+    write_output();
+    reported_ = true;
+  }
+}
+
+void FixIsphFluid::report_settings() {
+  const auto &s = solver_->settings();
+  const auto &p = solver_->particles();
+  std::size_t fluid = 0, walls = 0;
+  for (auto k : p.kind) (k == isph::Kind::fluid ? fluid : walls)++;
+  std::ostringstream out;
+  out << "fix isph/fluid resolved settings:\n"
+      << "  effects: free-surface water (porosity 1 everywhere, no coupling)\n"
+      << "  dimension " << s.dimension << ", r0 " << s.spacing << ", h " << s.h() << ", r_e "
+      << s.support() << ", eta^2 " << 1e-4 * 0.25 * s.h() * s.h() << "\n"
+      << "  dt_ISPH " << every_ * update->dt << " = " << every_ << " x dt_DEM " << update->dt << "\n"
+      << "  rho " << s.density << ", nu " << s.viscosity << ", gamma " << s.gamma << ", gravity "
+      << s.gravity.x << " " << s.gravity.y << " " << s.gravity.z << "\n"
+      << "  walls:";
+  for (int f = 0; f < 6; ++f) if (s.wall[f]) out << " " << face_names[f];
+  out << " (" << s.layers() << " layers, " << (s.no_slip ? "noslip" : "slip") << ")\n"
+      << "  periodic:" << (s.box.periodic[0] ? " x" : "") << (s.box.periodic[1] ? " y" : "")
+      << (s.box.periodic[2] ? " z" : "") << "\n"
+      << "  particles: " << fluid << " fluid, " << walls << " wall\n"
+      << "  free surface below " << s.free_surface_ratio << " of eps rho_f; pressure gradient "
+      << (s.pressure_gradient == isph::GradientForm::corrected
+              ? "corrected"
+              : (s.pressure_gradient == isph::GradientForm::symmetric ? "symmetric" : "difference"))
+      << "\n"
+      << "  PPE " << s.ppe_solver << ", tol " << s.ppe.tolerance << ", maxiter "
+      << s.ppe.max_iterations << "\n"
+      << "  output: " << (output_every_ > 0 ? output_path_ + " every " + std::to_string(output_every_) + " fluid steps" : std::string("none")) << "\n";
+  if (comm->me == 0) {
+    utils_print(out.str());
+    if (output_every_ > 0) {
+      std::ofstream file(output_path_ + "/settings.txt");
+      file << out.str();
+    }
+  }
+}
+
+void FixIsphFluid::utils_print(const std::string &text) {
+  if (screen) fputs(text.c_str(), screen);
+  if (logfile) fputs(text.c_str(), logfile);
+}
+
+// error->one aborts without flushing buffered screen and log output: flush first, so the
+// thermo lines before a failure are not lost.
+void FixIsphFluid::fail_one(const std::string &message) {
+  if (screen) fflush(screen);
+  if (logfile) fflush(logfile);
+  error->one(FLERR, message.c_str());
+}
+
+void FixIsphFluid::write_output() {
+  if (!output_) return;
+  const auto &p = solver_->particles();
+  try {
+    output_->write(p, p.size(), solver_->time(), solver_->steps());
+  } catch (const std::exception &e) {
+    fail_one(std::string("fix isph/fluid: output: ") + e.what());
+  }
+}
+
+void FixIsphFluid::check_time_step() {
+  const auto &s = solver_->settings();
+  if (s.dt_check == isph::TimeStepCheck::off) return;
+  const auto &report = solver_->last_step();
+  const double dt = every_ * update->dt;
+  const bool cfl = report.dt_limit_cfl > 0.0 && dt > report.dt_limit_cfl;
+  const bool viscous = report.dt_limit_viscous > 0.0 && dt > report.dt_limit_viscous;
+  if (!cfl && !viscous) return;
+  char message[512];
+  std::snprintf(message, sizeof message,
+                "fix isph/fluid: dt_ISPH %g exceeds the %s limit %g at fluid step %ld", dt,
+                cfl ? "CFL" : "viscous", cfl ? report.dt_limit_cfl : report.dt_limit_viscous,
+                solver_->steps());
+  if (s.dt_check == isph::TimeStepCheck::error) error->all(FLERR, message);
+  // Warn at the first violation and then every 1000th, so a long run's log stays readable.
+  if (dt_warnings_++ % 1000 == 0 && comm->me == 0) error->warning(FLERR, message);
+}
+
+void FixIsphFluid::end_of_step() {
+  if (update->ntimestep % every_ != 0) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    solver_->step(every_ * update->dt);
+  } catch (const std::exception &e) {
+    write_output(); // the state that failed, for inspection
+    fail_one(std::string("fix isph/fluid: ") + e.what());
+  }
+  wall_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  check_time_step();
+  if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
+}
+
+double FixIsphFluid::compute_vector(int n) {
+  const isph::Diagnostics d = solver_->diagnostics();
+  const auto &report = solver_->last_step();
+  switch (n + 1) {
+  case g_fluid_particles: return static_cast<double>(d.fluid_particles);
+  case g_volume: return d.volume;
+  case g_kinetic_energy: return d.kinetic_energy;
+  case g_max_speed: return d.max_speed;
+  case g_ppe_iterations: return report.ppe.iterations;
+  case g_ppe_residual: return report.ppe.residual;
+  case g_fluid_time: return solver_->time();
+  case g_density_error: return d.density_error;
+  default: return 0.0;
+  }
+}
+
+} // namespace isphdem

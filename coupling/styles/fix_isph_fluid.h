@@ -1,0 +1,64 @@
+// fix ID group isph/fluid keyword value ...
+//
+// The fluid of a scene: owns an isph::FluidSolver and advances it one fluid step every N DEM
+// steps (dt_ISPH = N dt_DEM). The fluid domain is the LIGGGHTS simulation box (its periodic
+// axes are the fluid's), walls are layers of wall particles outside the box faces named by
+// `wall`, and water fills the LIGGGHTS regions named by `fill`. Keywords, defaults and units
+// are in keyword_table() (fix_isph_fluid.cpp) and the README's reference section.
+#pragma once
+
+#include "fix.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace isph {
+class FluidSolver;
+class OutputWriter;
+struct FluidSettings;
+} // namespace isph
+
+namespace isphdem {
+
+class FixIsphFluid : public LAMMPS_NS::Fix {
+public:
+  FixIsphFluid(LAMMPS_NS::LAMMPS *lmp, int narg, char **arg);
+  ~FixIsphFluid() override;
+
+  int setmask() override;
+  void init() override;
+  void setup(int vflag) override;
+  void end_of_step() override;
+  double compute_vector(int n) override;
+
+  isph::FluidSolver &solver() { return *solver_; }
+  int every() const { return every_; }
+
+  // One row per keyword: name, value form, default, meaning (used for parsing errors and docs).
+  struct KeywordDoc {
+    const char *name, *form, *default_value, *meaning;
+  };
+  static const std::vector<KeywordDoc> &keyword_table();
+
+private:
+  void parse(int narg, char **arg, isph::FluidSettings &settings);
+  void build_fluid(const isph::FluidSettings &settings);
+  void report_settings();
+  void write_output();
+  void check_time_step();
+  void utils_print(const std::string &text);
+  void fail_one(const std::string &message);
+
+  std::unique_ptr<isph::FluidSolver> solver_;
+  std::unique_ptr<isph::OutputWriter> output_;
+  int every_ = 1;
+  int output_every_ = 0;      // in fluid steps; 0: no output
+  std::string output_path_ = "isph_output";
+  std::vector<std::string> fill_regions_, solid_regions_;
+  bool reported_ = false;
+  long dt_warnings_ = 0;
+  double wall_seconds_ = 0.0; // wall time spent in fluid steps
+};
+
+} // namespace isphdem

@@ -1,0 +1,109 @@
+// The stabilized ISPH solver of the unified equations (paper Eq. (22)-(31)), one fluid step at a
+// time. With no porous effect in the scene, porosity is 1 everywhere and the step reduces to
+// incompressible Navier-Stokes with a free surface.
+#pragma once
+
+#include "isph/kernel.h"
+#include "isph/neighbours.h"
+#include "isph/particles.h"
+#include "isph/pressure_solver.h"
+#include "isph/settings.h"
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace isph {
+
+struct StepReport {
+  SolveReport ppe;
+  std::size_t ppe_unknowns = 0;
+  std::size_t free_surface_particles = 0;
+  std::size_t pinned = 0;           // PPE unknowns pinned at p = 0 (groups with no free surface)
+  long wall_reflections = 0;        // particles reflected at a wall face since the start
+  double dt_limit_cfl = 0.0;     // 0.25 h / v_max (cfl from the settings)
+  double dt_limit_viscous = 0.0; // 0.125 h^2 / nu
+};
+
+struct Diagnostics {
+  std::size_t fluid_particles = 0;
+  double volume = 0.0;         // water volume, see FluidSolver::diagnostics
+  double kinetic_energy = 0.0; // sum 1/2 m |v_f|^2 (intrinsic velocity)
+  double max_speed = 0.0;      // max |v_f|
+  double density_error = 0.0;  // max |<rho_hat> / (eps rho_f) - 1| over interior particles
+};
+
+// Time spent per stage (seconds, accumulated since construction).
+struct StageTimes {
+  double neighbours = 0.0, density = 0.0, predictor = 0.0, assembly = 0.0, solve = 0.0,
+         corrector = 0.0;
+};
+
+class FluidSolver {
+public:
+  // Validates the settings; throws std::invalid_argument naming the bad setting.
+  explicit FluidSolver(FluidSettings settings);
+
+  const FluidSettings &settings() const { return settings_; }
+  const CubicSplineKernel &kernel() const { return kernel_; }
+
+  // Fills the lattice sites lo + (k + 1/2) r0 of the box for which inside(x) holds with fluid
+  // particles at rest. Returns how many were added.
+  std::size_t fill(const std::function<bool(const Vec3 &)> &inside);
+  // Adds the wall layers outside the box faces the settings ask for. Returns the count.
+  std::size_t build_walls();
+  // Turns lattice sites inside the box where solid(x) holds into wall particles (obstacles),
+  // removing any fluid there. Returns the count.
+  std::size_t add_solid(const std::function<bool(const Vec3 &)> &solid);
+
+  // Advances the fluid by dt: neighbours, density, predictor Eq. (23), free surface, PPE
+  // Eq. (31), corrector Eq. (24), position update Eq. (30).
+  StepReport step(double dt);
+
+  Particles &particles() { return particles_; }
+  const Particles &particles() const { return particles_; }
+  const NeighbourList &neighbours() const { return neighbours_; }
+  Diagnostics diagnostics() const;
+  const StageTimes &stage_times() const { return times_; }
+  double time() const { return time_; }
+  long steps() const { return steps_; }
+  const StepReport &last_step() const { return last_; }
+
+  // Rebuilds neighbour lists and densities at the current positions (for tests and output).
+  void update_neighbours_and_density();
+
+private:
+  void sort_by_cell();
+  void compute_density();
+  void detect_free_surface();
+  void predict(double dt);
+  void assemble_ppe(double dt);
+  void correct(double dt);
+  Vec3 wall_pressure_gradient_extension(std::size_t wall) const;
+
+  FluidSettings settings_;
+  CubicSplineKernel kernel_;
+  Particles particles_;
+  NeighbourList neighbours_;
+  std::unique_ptr<PressureSolver> pressure_solver_;
+  double lattice_sum_ = 1.0; // bulk summation density / rho on a perfect lattice
+  double eta2_ = 0.0;
+  Vec3 grid_lo_, grid_hi_;
+  std::int64_t next_id_ = 0;
+  std::size_t pinned_ = 0;
+  long wall_reflections_ = 0;
+  double time_ = 0.0;
+  long steps_ = 0;
+
+  // Work arrays of one step.
+  std::vector<Vec3> predicted_velocity_;
+  std::vector<int> ppe_row_; // PPE row of each particle, -1 for none
+  std::vector<std::size_t> ppe_particle_;
+  CsrMatrix ppe_matrix_;
+  std::vector<double> ppe_rhs_, ppe_solution_;
+  StepReport last_;
+  StageTimes times_;
+};
+
+} // namespace isph

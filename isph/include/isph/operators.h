@@ -1,0 +1,149 @@
+// SPH approximations of the paper, Eq. (17)-(21), evaluated at one particle i.
+//
+// Each operator takes `value(j)`, the value of the field at neighbour j as particle i sees it:
+// boundaries enter here (a wall particle's extrapolated pressure, a wall's velocity), so one
+// implementation of each equation serves fluid and wall neighbours alike. `density(j)` gives
+// rho_j; the paper uses the apparent density rho_hat = eps rho_f in the porous equations.
+#pragma once
+
+#include "isph/box.h"
+#include "isph/kernel.h"
+#include "isph/neighbours.h"
+#include "isph/particles.h"
+
+namespace isph {
+
+// Solves B x = s for the first `dimension` components (the gradient correction). Returns false
+// when the smallest eigenvalue of (B + B^T)/2 is below min_eigenvalue.
+bool solve_renormalised(const double B[3][3], int dimension, double min_eigenvalue, const Vec3 &s,
+                        Vec3 &x);
+
+// What every operator needs: the particles, their neighbour lists, the kernel and the box.
+struct Neighbourhood {
+  const Particles &particles;
+  const NeighbourList &list;
+  const CubicSplineKernel &kernel;
+  const Box &box;
+  double eta2; // eta^2 of Eq. (21), 1e-4 (h/2)^2 in the paper
+
+  // r_ij = x_j - x_i with periodic images.
+  Vec3 r_ij(std::size_t i, std::size_t j) const {
+    return box.minimum_image(particles.position[j] - particles.position[i]);
+  }
+};
+
+// Eq. (17): <phi>_i = sum_j m_j / rho_j phi_j W_ij (neighbours only, as the paper's set S_i).
+template <class T, class Density, class Value>
+T interpolate(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  T sum{};
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    sum += value(j) * (nb.particles.mass[j] / density(j) * nb.kernel.value(norm(r)));
+  }
+  return sum;
+}
+
+// Eq. (18): <div phi>_i = 1/rho_i sum_j m_j (phi_j - phi_i) . grad W_ij
+template <class Density, class Value>
+double divergence(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  const Vec3 phi_i = value(i);
+  double sum = 0.0;
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    sum += nb.particles.mass[j] * dot(value(j) - phi_i, nb.kernel.gradient(r, norm(r)));
+  }
+  return sum / density(i);
+}
+
+// Eq. (19): <grad phi>_i = 1/rho_i sum_j m_j (phi_j - phi_i) grad W_ij
+template <class Density, class Value>
+Vec3 gradient(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  const double phi_i = value(i);
+  Vec3 sum;
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    sum += nb.kernel.gradient(r, norm(r)) * (nb.particles.mass[j] * (value(j) - phi_i));
+  }
+  return sum / density(i);
+}
+
+// Eq. (19) with the kernel-gradient correction of Bonet & Lok (1999), the paper's ref. [52]:
+// <grad phi>_i = B_i^{-1} sum_j V_j (phi_j - phi_i) grad W_ij, B_i = sum_j V_j grad W_ij (x) r_ij,
+// exact for a linear field also where the kernel support is cut (free surface). Returns false,
+// leaving `result` untouched, where B_i is poorly conditioned: the smallest eigenvalue of its
+// symmetric part below min_eigenvalue (B = I in a full support), as in a thin jet or a droplet.
+template <class Density, class Value>
+bool gradient_corrected(const Neighbourhood &nb, std::size_t i, Density density, Value value,
+                        double min_eigenvalue, Vec3 &result) {
+  const double phi_i = value(i);
+  Vec3 sum;
+  double B[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    const double volume = nb.particles.mass[j] / density(j);
+    const Vec3 g = nb.kernel.gradient(r, norm(r)) * volume;
+    sum += g * (value(j) - phi_i);
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) B[a][b] += g[a] * r[b];
+  }
+  return solve_renormalised(B, nb.kernel.dimension(), min_eigenvalue, sum, result);
+}
+
+// Eq. (20): <grad phi>_i = rho_i sum_j m_j (phi_j / rho_j^2 + phi_i / rho_i^2) grad W_ij
+// (the form the paper uses for the pressure gradient, Eq. (29), and hydraulic gradient, Eq. (57))
+template <class Density, class Value>
+Vec3 gradient_symmetric(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  const double rho_i = density(i);
+  const double term_i = value(i) / (rho_i * rho_i);
+  Vec3 sum;
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const double rho_j = density(j);
+    const Vec3 r = nb.r_ij(i, j);
+    sum += nb.kernel.gradient(r, norm(r)) *
+           (nb.particles.mass[j] * (value(j) / (rho_j * rho_j) + term_i));
+  }
+  return sum * rho_i;
+}
+
+// The pair coefficient of Eq. (21): m_j (rho_i + rho_j)/(rho_i rho_j) (r_ij . grad W)/(r^2 + eta^2)
+inline double laplacian_coefficient(const Neighbourhood &nb, const Vec3 &r, double mass_j,
+                                    double rho_i, double rho_j) {
+  const double r2 = norm2(r);
+  const double r_dot_grad = r2 * nb.kernel.gradient_factor(std::sqrt(r2));
+  return mass_j * (rho_i + rho_j) / (rho_i * rho_j) * r_dot_grad / (r2 + nb.eta2);
+}
+
+// Eq. (21): <lap phi>_i = sum_j coefficient_ij (phi_j - phi_i), for scalar or vector phi.
+template <class T, class Density, class Value>
+T laplacian(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  const T phi_i = value(i);
+  const double rho_i = density(i);
+  T sum{};
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    sum += (value(j) - phi_i) * laplacian_coefficient(nb, r, nb.particles.mass[j], rho_i, density(j));
+  }
+  return sum;
+}
+
+// Summation density with the particle's own contribution: sum_j m_j W_ij + m_i W(0).
+inline double summation_density(const Neighbourhood &nb, std::size_t i) {
+  double sum = nb.particles.mass[i] * nb.kernel.value(0.0);
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    sum += nb.particles.mass[j] * nb.kernel.value(norm(nb.r_ij(i, j)));
+  }
+  return sum;
+}
+
+// sum_j W(|x_j - x_i|) r0^d (self included) over an infinite regular lattice of spacing r0:
+// the value summation_density / rho takes in the bulk of a perfect lattice (close to 1, not 1).
+double lattice_kernel_sum(const CubicSplineKernel &kernel, double spacing);
+
+} // namespace isph

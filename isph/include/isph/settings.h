@@ -1,0 +1,52 @@
+// Resolved settings of the fluid: everything the solver needs, in the input script's units.
+#pragma once
+
+#include "isph/box.h"
+#include "isph/pressure_solver.h"
+#include "isph/vec3.h"
+
+#include <array>
+#include <string>
+
+namespace isph {
+
+enum class Face { xlo = 0, xhi = 1, ylo = 2, yhi = 3, zlo = 4, zhi = 5 };
+
+enum class TimeStepCheck { off, warn, error };
+
+// Form of the pressure gradient in the corrector: the paper's symmetric Eq. (29) (from Eq. (20)),
+// or the difference form of Eq. (19), exact for a linear field in a full kernel support.
+// or the same with the kernel-gradient correction of Bonet & Lok (paper ref. [52]).
+enum class GradientForm { symmetric, difference, corrected };
+
+struct FluidSettings {
+  int dimension = 3;            // 2: the x-y plane (as LIGGGHTS 'dimension 2'); 3
+  double spacing = 0.0;         // r0, initial particle distance
+  double smoothing_ratio = 1.2; // h / r0 (paper: 1.2), r_e = 2h
+  double density = 1.0;         // rho_f
+  double viscosity = 0.0;       // nu_f, kinematic
+  double gamma = 0.01;          // relaxation coefficient of Eq. (31)
+  Vec3 gravity;                 // g
+  Box box;                      // the fluid domain; walls lie outside its faces
+  std::array<bool, 6> wall{};   // which faces carry wall particles (indexed by Face)
+  bool no_slip = true;          // wall condition for the viscous term
+  int wall_layers = 0;          // 0: enough layers to fill the kernel support, ceil(r_e / r0)
+  // Free surface: a fluid particle whose summation density is below this fraction of its
+  // apparent density eps rho_f gets p = 0 (see FluidSolver::detect_free_surface).
+  double free_surface_ratio = 0.95;
+  GradientForm pressure_gradient = GradientForm::corrected;
+  // With the corrected form: particles whose density ratio is below this use the correction.
+  double correction_ratio = 0.99;
+  std::string ppe_solver = "eigen-cg";
+  SolverControl ppe;
+  int sort_every = 10;          // reorder particles by cell every this many steps
+  TimeStepCheck dt_check = TimeStepCheck::warn;
+  double cfl = 0.25;            // dt <= cfl * h / max speed
+
+  double h() const { return smoothing_ratio * spacing; }
+  double support() const { return 2.0 * h(); }
+  int layers() const;           // wall layers actually used
+  double particle_volume() const; // r0^dimension
+};
+
+} // namespace isph

@@ -1,0 +1,124 @@
+#include "isph/neighbours.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace isph {
+
+namespace {
+
+// Up to three distinct neighbouring cell indices along one axis (fewer when the axis has fewer
+// than three cells, so that a periodic axis with 1 or 2 cells visits no cell twice).
+int axis_neighbours(int c, int n, bool periodic, int out[3]) {
+  int count = 0;
+  for (int d = -1; d <= 1; ++d) {
+    int k = c + d;
+    if (periodic) k = (k % n + n) % n;
+    else if (k < 0 || k >= n) continue;
+    bool seen = false;
+    for (int m = 0; m < count; ++m) seen = seen || out[m] == k;
+    if (!seen) out[count++] = k;
+  }
+  return count;
+}
+
+} // namespace
+
+const std::vector<std::uint32_t> &NeighbourList::sort_order(const std::vector<Vec3> &position,
+                                                             const Box &box, double cutoff,
+                                                             const Vec3 &grid_lo,
+                                                             const Vec3 &grid_hi) {
+  bin(position, box, cutoff, grid_lo, grid_hi);
+  return sorted_;
+}
+
+void NeighbourList::bin(const std::vector<Vec3> &position, const Box &box, double cutoff,
+                        const Vec3 &grid_lo, const Vec3 &grid_hi) {
+  const std::size_t n = position.size();
+  Vec3 lo, size;
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = box.periodic[a] ? box.lo[a] : grid_lo[a];
+    const double L = box.periodic[a] ? box.length(a) : grid_hi[a] - grid_lo[a];
+    if (box.periodic[a] && L < 2.0 * cutoff)
+      throw std::invalid_argument("isph neighbours: periodic axis " + std::to_string(a) +
+                                  " is shorter than twice the kernel support r_e");
+    cells_[a] = std::max(1, static_cast<int>(std::floor(L / cutoff)));
+    size[a] = L / cells_[a];
+  }
+  const std::size_t ncell = static_cast<std::size_t>(cells_[0]) * cells_[1] * cells_[2];
+
+  // Counting sort of particles by cell.
+  cell_of_.resize(n);
+  cell_start_.assign(ncell + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    int c[3];
+    for (int a = 0; a < 3; ++a) {
+      int k = static_cast<int>(std::floor((position[i][a] - lo[a]) / size[a]));
+      if (box.periodic[a]) k = (k % cells_[a] + cells_[a]) % cells_[a];
+      c[a] = std::clamp(k, 0, cells_[a] - 1);
+    }
+    const std::uint32_t cell =
+        static_cast<std::uint32_t>((static_cast<std::size_t>(c[2]) * cells_[1] + c[1]) * cells_[0] + c[0]);
+    cell_of_[i] = cell;
+    ++cell_start_[cell + 1];
+  }
+  for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+  sorted_.resize(n);
+  {
+    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) sorted_[fill[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+  }
+}
+
+void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, double cutoff,
+                          const Vec3 &grid_lo, const Vec3 &grid_hi) {
+  bin(position, box, cutoff, grid_lo, grid_hi);
+  const std::size_t n = position.size();
+
+  const double cutoff2 = cutoff * cutoff;
+  const bool any_periodic = box.periodic[0] || box.periodic[1] || box.periodic[2];
+  // Visits every j != i within the cutoff of i.
+  auto for_each_neighbour = [&](std::size_t i, auto &&visit) {
+    const std::uint32_t cell = cell_of_[i];
+    const int cx = static_cast<int>(cell % cells_[0]);
+    const int cy = static_cast<int>((cell / cells_[0]) % cells_[1]);
+    const int cz = static_cast<int>(cell / (static_cast<std::size_t>(cells_[0]) * cells_[1]));
+    int nx[3], ny[3], nz[3];
+    const int kx = axis_neighbours(cx, cells_[0], box.periodic[0], nx);
+    const int ky = axis_neighbours(cy, cells_[1], box.periodic[1], ny);
+    const int kz = axis_neighbours(cz, cells_[2], box.periodic[2], nz);
+    const Vec3 xi = position[i];
+    for (int a = 0; a < kz; ++a)
+      for (int b = 0; b < ky; ++b)
+        for (int c = 0; c < kx; ++c) {
+          const std::size_t nb = (static_cast<std::size_t>(nz[a]) * cells_[1] + ny[b]) * cells_[0] + nx[c];
+          for (std::uint32_t s = cell_start_[nb]; s < cell_start_[nb + 1]; ++s) {
+            const std::uint32_t j = sorted_[s];
+            if (j == i) continue;
+            Vec3 d = position[j] - xi;
+            if (any_periodic) d = box.minimum_image(d);
+            if (norm2(d) < cutoff2) visit(j);
+          }
+        }
+  };
+
+  // Two passes: count, then fill, each parallel over particles.
+  offset_.assign(n + 1, 0);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t count = 0;
+    for_each_neighbour(i, [&count](std::uint32_t) { ++count; });
+    offset_[i + 1] = count;
+  }
+  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
+  neighbour_.resize(offset_[n]);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t k = offset_[i];
+    for_each_neighbour(i, [&](std::uint32_t j) { neighbour_[k++] = j; });
+  }
+}
+
+} // namespace isph

@@ -1,0 +1,85 @@
+// Eigen backends of the PPE solver: conjugate gradients with a Jacobi or an incomplete-Cholesky
+// preconditioner, on the fluid solver's CSR arrays mapped without copying (Jacobi case).
+#include "isph/pressure_solver.h"
+
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCore>
+
+#include <stdexcept>
+
+namespace isph {
+
+namespace {
+
+using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
+using MappedMatrix = Eigen::Map<const RowMatrix>;
+
+MappedMatrix map(const CsrMatrix &A) {
+  return MappedMatrix(A.rows, A.rows, static_cast<Eigen::Index>(A.nonzeros()), A.row_start.data(),
+                      A.column.data(), A.value.data());
+}
+
+class EigenJacobiCg final : public PressureSolver {
+public:
+  std::string name() const override { return "eigen-cg"; }
+  SolveReport solve(const CsrMatrix &A, const std::vector<double> &b, std::vector<double> &x,
+                    const SolverControl &control) override {
+    SolveReport report;
+    if (A.rows == 0) { report.converged = true; return report; }
+    const MappedMatrix M = map(A);
+    // Lower|Upper: the full matrix is stored, so the product runs row-parallel (OpenMP).
+    // The solver keeps a Ref to the mapped matrix: no copy.
+    Eigen::ConjugateGradient<RowMatrix, Eigen::Lower | Eigen::Upper,
+                             Eigen::DiagonalPreconditioner<double>> cg;
+    cg.setTolerance(control.tolerance);
+    cg.setMaxIterations(control.max_iterations);
+    cg.compute(M);
+    Eigen::Map<const Eigen::VectorXd> rhs(b.data(), A.rows);
+    Eigen::Map<Eigen::VectorXd> guess(x.data(), A.rows);
+    Eigen::VectorXd result = cg.solveWithGuess(rhs, guess);
+    guess = result;
+    report.iterations = static_cast<int>(cg.iterations());
+    report.residual = cg.error();
+    report.converged = cg.info() == Eigen::Success;
+    return report;
+  }
+};
+
+class EigenIncompleteCholeskyCg final : public PressureSolver {
+public:
+  std::string name() const override { return "eigen-ic"; }
+  SolveReport solve(const CsrMatrix &A, const std::vector<double> &b, std::vector<double> &x,
+                    const SolverControl &control) override {
+    SolveReport report;
+    if (A.rows == 0) { report.converged = true; return report; }
+    Eigen::SparseMatrix<double> M = map(A); // column-major copy for the factorisation
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
+                             Eigen::IncompleteCholesky<double>> cg;
+    cg.setTolerance(control.tolerance);
+    cg.setMaxIterations(control.max_iterations);
+    cg.compute(M);
+    if (cg.info() != Eigen::Success) throw std::runtime_error("isph PPE: incomplete Cholesky failed");
+    Eigen::Map<const Eigen::VectorXd> rhs(b.data(), A.rows);
+    Eigen::Map<Eigen::VectorXd> guess(x.data(), A.rows);
+    Eigen::VectorXd result = cg.solveWithGuess(rhs, guess);
+    guess = result;
+    report.iterations = static_cast<int>(cg.iterations());
+    report.residual = cg.error();
+    report.converged = cg.info() == Eigen::Success;
+    return report;
+  }
+};
+
+} // namespace
+
+std::vector<std::string> pressure_solver_names() { return {"eigen-cg", "eigen-ic"}; }
+
+std::unique_ptr<PressureSolver> make_pressure_solver(const std::string &name) {
+  if (name == "eigen-cg") return std::make_unique<EigenJacobiCg>();
+  if (name == "eigen-ic") return std::make_unique<EigenIncompleteCholeskyCg>();
+  std::string valid;
+  for (const auto &n : pressure_solver_names()) valid += " " + n;
+  throw std::invalid_argument("isph PPE: unknown solver '" + name + "'; valid:" + valid);
+}
+
+} // namespace isph
