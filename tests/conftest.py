@@ -59,3 +59,9 @@ def run_script(binary, script, cwd, np=1, variables=None, timeout=1800, check=Tr
 def isphdem():
     assert ISPHDEM.exists(), "build/isphdem missing: run scripts/setup"
     return ISPHDEM
+
+
+@pytest.fixture(scope="module")
+def isphdem_module():
+    assert ISPHDEM.exists(), "build/isphdem missing: run scripts/setup"
+    return ISPHDEM

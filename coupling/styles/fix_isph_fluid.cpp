@@ -59,12 +59,14 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"free_surface", "ratio", "0.95", "density ratio below which p = 0 (free surface)"},
       {"pressure_gradient", "corrected|symmetric|difference", "corrected",
        "pressure gradient of the corrector (symmetric is the paper's Eq. (29))"},
+      {"shifting", "A", "2", "particle shifting coefficient (Skillen et al. 2013); 0: off"},
       {"ppe_solver", "eigen-cg|eigen-ic", "eigen-cg", "linear solver of the PPE"},
       {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
       {"ppe_maxiter", "N", "1000", "iteration limit of the PPE solve"},
       {"dt_check", "warn|error|off", "warn", "what to do when dt_ISPH exceeds the CFL/viscous limit"},
       {"cfl", "value", "0.25", "CFL number: dt_ISPH <= cfl h / max speed"},
       {"sort_every", "N", "10", "reorder particles by cell every N fluid steps (0: never)"},
+      {"probe", "x y z", "none", "pressure sensor at a point, f_ID[9], [10], ... (repeatable)"},
       {"output_every", "N", "0", "write HDF5/XDMF every N fluid steps (0: never)"},
       {"output_path", "dir", "isph_output", "folder of the fluid output"},
   };
@@ -73,12 +75,12 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
 
 FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg) {
   vector_flag = 1;
-  size_vector = g_count;
   global_freq = 1;
   extvector = 0;
 
   isph::FluidSettings settings;
   parse(narg, arg, settings);
+  size_vector = g_count + static_cast<int>(probes_.size() / 3);
   try {
     solver_ = std::make_unique<isph::FluidSolver>(settings);
   } catch (const std::exception &e) {
@@ -188,6 +190,10 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       }
       if (!known) fail("keyword 'ppe_solver' expects one of" + valid + ", got '" + s.ppe_solver + "'");
     }
+    else if (key == "shifting") {
+      s.shifting = number(k++, "shifting");
+      if (s.shifting < 0.0) fail("keyword 'shifting' expects A >= 0");
+    }
     else if (key == "ppe_tol") s.ppe.tolerance = number(k++, "ppe_tol");
     else if (key == "ppe_maxiter") s.ppe.max_iterations = integer(k++, "ppe_maxiter");
     else if (key == "dt_check") {
@@ -199,6 +205,10 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     }
     else if (key == "cfl") s.cfl = number(k++, "cfl");
     else if (key == "sort_every") s.sort_every = integer(k++, "sort_every");
+    else if (key == "probe") {
+      for (int d = 0; d < 3; ++d) probes_.push_back(number(k + d, "probe"));
+      k += 3;
+    }
     else if (key == "output_every") output_every_ = integer(k++, "output_every");
     else if (key == "output_path") output_path_ = word(k++, "output_path");
     else {
@@ -251,7 +261,7 @@ void FixIsphFluid::build_fluid(const isph::FluidSettings &s) {
   (void)s;
 }
 
-int FixIsphFluid::setmask() { return LAMMPS_NS::FixConst::END_OF_STEP; }
+int FixIsphFluid::setmask() { return LAMMPS_NS::FixConst::END_OF_STEP | LAMMPS_NS::FixConst::POST_RUN; }
 
 void FixIsphFluid::init() {
   if (comm->nprocs > 1 && comm->me == 0 && !reported_)
@@ -355,8 +365,30 @@ void FixIsphFluid::end_of_step() {
     fail_one(std::string("fix isph/fluid: ") + e.what());
   }
   wall_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ppe_iterations_ += solver_->last_step().ppe.iterations;
   check_time_step();
   if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
+}
+
+// Where the fluid's time went since the start, printed after each run (benchmarks parse it).
+void FixIsphFluid::post_run() {
+  if (comm->me != 0) return;
+  const auto &t = solver_->stage_times();
+  const double total = wall_seconds_ > 0.0 ? wall_seconds_ : 1.0;
+  const double rest = wall_seconds_ - t.neighbours - t.density - t.predictor - t.assembly -
+                      t.solve - t.corrector;
+  char line[640];
+  std::snprintf(line, sizeof line,
+                "fix isph/fluid timing: %ld fluid steps, %.6g s; neighbours %.6g s (%.1f%%), "
+                "density %.6g s (%.1f%%), predictor %.6g s (%.1f%%), ppe_assembly %.6g s "
+                "(%.1f%%), ppe_solve %.6g s (%.1f%%), corrector %.6g s (%.1f%%), rest %.6g s "
+                "(%.1f%%); ppe_iterations_mean %.2f\n",
+                solver_->steps(), wall_seconds_, t.neighbours, 100 * t.neighbours / total,
+                t.density, 100 * t.density / total, t.predictor, 100 * t.predictor / total,
+                t.assembly, 100 * t.assembly / total, t.solve, 100 * t.solve / total,
+                t.corrector, 100 * t.corrector / total, rest, 100 * rest / total,
+                solver_->steps() > 0 ? double(ppe_iterations_) / solver_->steps() : 0.0);
+  utils_print(line);
 }
 
 double FixIsphFluid::compute_vector(int n) {
@@ -371,7 +403,12 @@ double FixIsphFluid::compute_vector(int n) {
   case g_ppe_residual: return report.ppe.residual;
   case g_fluid_time: return solver_->time();
   case g_density_error: return d.density_error;
-  default: return 0.0;
+  default: {
+    const std::size_t probe = static_cast<std::size_t>(n - g_count);
+    if (3 * probe + 2 >= probes_.size()) return 0.0;
+    return solver_->probe_pressure(
+        isph::Vec3(probes_[3 * probe], probes_[3 * probe + 1], probes_[3 * probe + 2]));
+  }
   }
 }
 

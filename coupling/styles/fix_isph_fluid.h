@@ -30,6 +30,7 @@ public:
   void init() override;
   void setup(int vflag) override;
   void end_of_step() override;
+  void post_run() override;
   double compute_vector(int n) override;
 
   isph::FluidSolver &solver() { return *solver_; }
@@ -56,9 +57,11 @@ private:
   int output_every_ = 0;      // in fluid steps; 0: no output
   std::string output_path_ = "isph_output";
   std::vector<std::string> fill_regions_, solid_regions_;
+  std::vector<double> probes_; // x y z of each pressure probe
   bool reported_ = false;
   long dt_warnings_ = 0;
   double wall_seconds_ = 0.0; // wall time spent in fluid steps
+  long ppe_iterations_ = 0;   // summed over fluid steps
 };
 
 } // namespace isphdem

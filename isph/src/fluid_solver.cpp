@@ -154,8 +154,17 @@ void FluidSolver::sort_by_cell() {
   particles_.reorder(order);
 }
 
+// Lists for the fluid and for the wall particles near it; walls far from water get none.
+void FluidSolver::build_neighbours() {
+  const std::size_t n = particles_.size();
+  active_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) active_[i] = particles_.kind[i] == Kind::fluid;
+  neighbours_.build(particles_.position, settings_.box, settings_.support(), grid_lo_, grid_hi_,
+                    &active_);
+}
+
 void FluidSolver::update_neighbours_and_density() {
-  neighbours_.build(particles_.position, settings_.box, settings_.support(), grid_lo_, grid_hi_);
+  build_neighbours();
   compute_density();
   detect_free_surface();
 }
@@ -402,13 +411,53 @@ void FluidSolver::correct(double dt) {
   }
 }
 
+// Particle shifting after Skillen, Lind, Stansby & Rogers (2013): not in the paper; it keeps the
+// particle distribution regular so that a particle cannot close in on a wall or a neighbour
+// until the pressure gradient overshoots. delta r_i = -A h |v_i| dt grad C_i with
+// grad C_i = sum_j V_j grad W_ij over fluid and wall neighbours. In the surface band (free-surface
+// particles and those with a cut support, density ratio below correction_ratio) only the part
+// tangential to the surface is kept (its normal is -grad C / |grad C|), so the surface neither
+// diffuses nor swells. The shift is capped at 0.1 r0 per step.
+void FluidSolver::shift(double dt) {
+  const auto &s = settings_;
+  const Neighbourhood nb{particles_, neighbours_, kernel_, s.box, eta2_};
+  const std::size_t n = particles_.size();
+  const auto &kind = particles_.kind;
+  shift_.assign(n, Vec3());
+  const double cap = 0.1 * s.spacing;
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (kind[i] != Kind::fluid) continue;
+    Vec3 grad_c;
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      const Vec3 r = nb.r_ij(i, j);
+      const double volume = particles_.mass[j] / (particles_.porosity[j] * s.density);
+      grad_c += kernel_.gradient(r, norm(r)) * volume;
+    }
+    const double speed = norm(particles_.velocity[i]) / particles_.porosity[i];
+    Vec3 delta = grad_c * (-s.shifting * s.h() * speed * dt);
+    if (particles_.free_surface[i] ||
+        particles_.apparent_density[i] < s.correction_ratio * particles_.porosity[i] * s.density) {
+      const double g2 = norm2(grad_c);
+      if (g2 > 0.0) delta -= grad_c * (dot(delta, grad_c) / g2);
+    }
+    const double length = norm(delta);
+    if (length > cap) delta *= cap / length;
+    if (s.dimension == 2) delta.z = 0.0;
+    shift_[i] = delta;
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (kind[i] == Kind::fluid) particles_.position[i] = s.box.wrap(particles_.position[i] + shift_[i]);
+}
+
 StepReport FluidSolver::step(double dt) {
   if (!(dt > 0.0)) throw std::invalid_argument("isph: time step must be > 0");
   StepReport report;
   auto t0 = Clock::now();
   // 1. Neighbour search, with a cell sort now and then for memory locality.
   if (settings_.sort_every > 0 && steps_ % settings_.sort_every == 0) sort_by_cell();
-  neighbours_.build(particles_.position, settings_.box, settings_.support(), grid_lo_, grid_hi_);
+  build_neighbours();
   times_.neighbours += seconds_since(t0);
   // 2. Porosity: 1 everywhere (no porous effect in this scene).
   // 3. Apparent density <rho_hat>, the stabilization term's measure of compression.
@@ -439,6 +488,7 @@ StepReport FluidSolver::step(double dt) {
   // 7. Corrector, Eq. (24), and position update, Eq. (30).
   t0 = Clock::now();
   correct(dt);
+  if (settings_.shifting > 0.0) shift(dt);
   times_.corrector += seconds_since(t0);
 
   for (std::size_t i = 0; i < particles_.size(); ++i) {
@@ -461,18 +511,39 @@ StepReport FluidSolver::step(double dt) {
   return report;
 }
 
-// Volume: interior particles count m / <rho_hat> (their compression shows), free-surface
-// particles, whose kernel is truncated, count their nominal m / (eps rho_f).
+double FluidSolver::probe_pressure(const Vec3 &point) const {
+  double sum = 0.0, weight = 0.0;
+  const double reach2 = settings_.support() * settings_.support();
+  for (std::size_t j = 0; j < particles_.size(); ++j) {
+    const Vec3 r = settings_.box.minimum_image(particles_.position[j] - point);
+    const double r2 = norm2(r);
+    if (r2 >= reach2) continue;
+    const double w = kernel_.value(std::sqrt(r2)) * particles_.mass[j] /
+                     (particles_.porosity[j] * settings_.density);
+    sum += w * particles_.pressure[j];
+    weight += w;
+  }
+  return weight > 0.0 ? sum / weight : 0.0;
+}
+
+// Volume: a particle with a complete kernel support (neither itself nor any neighbour on the free
+// surface) counts m / <rho_hat>, so compression and expansion of the bulk show; the surface band,
+// where the summation density is cut by the missing air side, counts its nominal m / (eps rho_f).
 Diagnostics FluidSolver::diagnostics() const {
   Diagnostics d;
   const double rho = settings_.density;
+  const bool have_lists = neighbours_.size() == particles_.size();
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     ++d.fluid_particles;
     const double eps = particles_.porosity[i];
     const double target = eps * rho;
     const double measured = particles_.apparent_density[i];
-    if (!particles_.free_surface[i] && measured > 0.0) {
+    bool complete = have_lists && !particles_.free_surface[i] && measured > 0.0;
+    if (complete)
+      for (auto k = neighbours_.begin(i); k < neighbours_.end(i) && complete; ++k)
+        complete = !particles_.free_surface[neighbours_[k]];
+    if (complete) {
       d.volume += particles_.mass[i] / measured;
       d.density_error = std::max(d.density_error, std::abs(measured / target - 1.0));
     } else {

@@ -73,14 +73,14 @@ void NeighbourList::bin(const std::vector<Vec3> &position, const Box &box, doubl
 }
 
 void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, double cutoff,
-                          const Vec3 &grid_lo, const Vec3 &grid_hi) {
+                          const Vec3 &grid_lo, const Vec3 &grid_hi,
+                          const std::vector<std::uint8_t> *active) {
   bin(position, box, cutoff, grid_lo, grid_hi);
   const std::size_t n = position.size();
+  const std::size_t ncell = cell_start_.size() - 1;
 
-  const double cutoff2 = cutoff * cutoff;
-  const bool any_periodic = box.periodic[0] || box.periodic[1] || box.periodic[2];
-  // Visits every j != i within the cutoff of i.
-  auto for_each_neighbour = [&](std::size_t i, auto &&visit) {
+  // Visits every cell next to (or equal to) the cell of particle i.
+  auto for_each_neighbour_cell = [&](std::size_t i, auto &&visit) {
     const std::uint32_t cell = cell_of_[i];
     const int cx = static_cast<int>(cell % cells_[0]);
     const int cy = static_cast<int>((cell / cells_[0]) % cells_[1]);
@@ -89,25 +89,47 @@ void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, dou
     const int kx = axis_neighbours(cx, cells_[0], box.periodic[0], nx);
     const int ky = axis_neighbours(cy, cells_[1], box.periodic[1], ny);
     const int kz = axis_neighbours(cz, cells_[2], box.periodic[2], nz);
-    const Vec3 xi = position[i];
     for (int a = 0; a < kz; ++a)
       for (int b = 0; b < ky; ++b)
-        for (int c = 0; c < kx; ++c) {
-          const std::size_t nb = (static_cast<std::size_t>(nz[a]) * cells_[1] + ny[b]) * cells_[0] + nx[c];
-          for (std::uint32_t s = cell_start_[nb]; s < cell_start_[nb + 1]; ++s) {
-            const std::uint32_t j = sorted_[s];
-            if (j == i) continue;
-            Vec3 d = position[j] - xi;
-            if (any_periodic) d = box.minimum_image(d);
-            if (norm2(d) < cutoff2) visit(j);
-          }
-        }
+        for (int c = 0; c < kx; ++c)
+          visit((static_cast<std::size_t>(nz[a]) * cells_[1] + ny[b]) * cells_[0] + nx[c]);
   };
+  const double cutoff2 = cutoff * cutoff;
+  const bool any_periodic = box.periodic[0] || box.periodic[1] || box.periodic[2];
+  // Visits every j != i within the cutoff of i.
+  auto for_each_neighbour = [&](std::size_t i, auto &&visit) {
+    const Vec3 xi = position[i];
+    for_each_neighbour_cell(i, [&](std::size_t nb) {
+      for (std::uint32_t s = cell_start_[nb]; s < cell_start_[nb + 1]; ++s) {
+        const std::uint32_t j = sorted_[s];
+        if (j == i) continue;
+        Vec3 d = position[j] - xi;
+        if (any_periodic) d = box.minimum_image(d);
+        if (norm2(d) < cutoff2) visit(j);
+      }
+    });
+  };
+
+  // Which particles get a list: all, or the active ones and those in a cell next to an active one.
+  needs_list_.assign(n, 1);
+  if (active) {
+    cell_active_.assign(ncell, 0);
+    for (std::size_t i = 0; i < n; ++i)
+      if ((*active)[i]) cell_active_[cell_of_[i]] = 1;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      if ((*active)[i] || cell_active_[cell_of_[i]]) continue;
+      bool near = false;
+      for_each_neighbour_cell(i, [&](std::size_t cell) { near = near || cell_active_[cell]; });
+      needs_list_[i] = near;
+    }
+  }
 
   // Two passes: count, then fill, each parallel over particles.
   offset_.assign(n + 1, 0);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
+    if (!needs_list_[i]) continue;
     std::uint32_t count = 0;
     for_each_neighbour(i, [&count](std::uint32_t) { ++count; });
     offset_[i + 1] = count;
@@ -116,6 +138,7 @@ void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, dou
   neighbour_.resize(offset_[n]);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
+    if (!needs_list_[i]) continue;
     std::uint32_t k = offset_[i];
     for_each_neighbour(i, [&](std::uint32_t j) { neighbour_[k++] = j; });
   }

@@ -31,7 +31,7 @@ struct Diagnostics {
   double volume = 0.0;         // water volume, see FluidSolver::diagnostics
   double kinetic_energy = 0.0; // sum 1/2 m |v_f|^2 (intrinsic velocity)
   double max_speed = 0.0;      // max |v_f|
-  double density_error = 0.0;  // max |<rho_hat> / (eps rho_f) - 1| over interior particles
+  double density_error = 0.0;  // max |<rho_hat> / (eps rho_f) - 1| where the support is complete
 };
 
 // Time spent per stage (seconds, accumulated since construction).
@@ -70,16 +70,23 @@ public:
   long steps() const { return steps_; }
   const StepReport &last_step() const { return last_; }
 
+  // Pressure at a point: the Shepard-normalised kernel average sum p_j V_j W / sum V_j W over
+  // fluid and wall particles within r_e (a pressure sensor; on a wall face it averages the fluid
+  // and the wall particles' extrapolated pressures). 0 where no particle is within reach.
+  double probe_pressure(const Vec3 &point) const;
+
   // Rebuilds neighbour lists and densities at the current positions (for tests and output).
   void update_neighbours_and_density();
 
 private:
   void sort_by_cell();
+  void build_neighbours();
   void compute_density();
   void detect_free_surface();
   void predict(double dt);
   void assemble_ppe(double dt);
   void correct(double dt);
+  void shift(double dt);
   Vec3 wall_pressure_gradient_extension(std::size_t wall) const;
 
   FluidSettings settings_;
@@ -97,7 +104,8 @@ private:
   long steps_ = 0;
 
   // Work arrays of one step.
-  std::vector<Vec3> predicted_velocity_;
+  std::vector<Vec3> predicted_velocity_, shift_;
+  std::vector<std::uint8_t> active_; // fluid flags handed to the neighbour search
   std::vector<int> ppe_row_; // PPE row of each particle, -1 for none
   std::vector<std::size_t> ppe_particle_;
   CsrMatrix ppe_matrix_;

@@ -21,8 +21,13 @@ public:
   // grid_lo/grid_hi bound the cell grid on bounded axes (the box plus its wall layers); on
   // periodic axes the grid is the box itself. Throws std::invalid_argument on a periodic axis
   // shorter than 2 * cutoff.
+  //
+  // With `active` given (one flag per particle), lists are built only for active particles and
+  // for particles in a cell next to a cell holding an active one (e.g. the wall particles near
+  // the fluid); every other list is left empty. Active particles' lists are complete.
   void build(const std::vector<Vec3> &position, const Box &box, double cutoff,
-             const Vec3 &grid_lo, const Vec3 &grid_hi);
+             const Vec3 &grid_lo, const Vec3 &grid_hi,
+             const std::vector<std::uint8_t> *active = nullptr);
 
   // Bins particles into cells only (no lists) and returns the order that sorts them by cell
   // (row-major cells), for memory locality: apply it with Particles::reorder, then build().
@@ -46,6 +51,7 @@ private:
   std::array<int, 3> cells_{1, 1, 1};
   std::vector<std::uint32_t> cell_of_, cell_start_, sorted_;
   std::vector<std::uint32_t> offset_, neighbour_;
+  std::vector<std::uint8_t> cell_active_, needs_list_;
 };
 
 } // namespace isph

@@ -37,6 +37,10 @@ struct FluidSettings {
   GradientForm pressure_gradient = GradientForm::corrected;
   // With the corrected form: particles whose density ratio is below this use the correction.
   double correction_ratio = 0.99;
+  // Particle shifting (Skillen et al. 2013): after the position update each particle moves by
+  // -A h |v| dt grad C down the gradient of the particle concentration C = sum_j V_j W_ij,
+  // tangentially only on the free surface. 0 turns it off.
+  double shifting = 2.0;
   std::string ppe_solver = "eigen-cg";
   SolverControl ppe;
   int sort_every = 10;          // reorder particles by cell every this many steps
