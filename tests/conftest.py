@@ -48,7 +48,9 @@ def run_script(binary, script, cwd, np=1, variables=None, timeout=1800, check=Tr
     if np > 1:
         cmd = ["mpirun", "-np", str(np)] + cmd
     env = dict(os.environ, **MPI_ENV)
-    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    # errors="replace": LIGGGHTS ends an error with a random "tip of the day" that is not UTF-8.
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True,
+                          errors="replace", timeout=timeout)
     if check and proc.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} failed ({proc.returncode}):\n"
                              f"{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")

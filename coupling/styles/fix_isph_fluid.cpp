@@ -81,11 +81,13 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
   isph::FluidSettings settings;
   parse(narg, arg, settings);
   size_vector = g_count + static_cast<int>(probes_.size() / 3);
+  std::string failure;
   try {
     solver_ = std::make_unique<isph::FluidSolver>(settings);
   } catch (const std::exception &e) {
-    error->all(FLERR, (std::string("fix isph/fluid: ") + e.what()).c_str());
+    failure = std::string("fix isph/fluid: ") + e.what();
   }
+  if (!failure.empty()) error->all(FLERR, failure.c_str());
   build_fluid(settings);
   if (output_every_ > 0) {
     // Until the fluid is decomposed over ranks (the MPI work), every rank holds the whole
@@ -93,11 +95,13 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
     MPI_Comm comm_out;
     MPI_Comm_split(world, comm->me == 0 ? 0 : MPI_UNDEFINED, 0, &comm_out);
     if (comm->me == 0) {
+      std::string output_failure;
       try {
         output_ = std::make_unique<isph::OutputWriter>(output_path_, "fluid", comm_out);
       } catch (const std::exception &e) {
-        error->one(FLERR, (std::string("fix isph/fluid: output_path: ") + e.what()).c_str());
+        output_failure = std::string("fix isph/fluid: output_path: ") + e.what();
       }
+      if (!output_failure.empty()) fail_one(output_failure);
     }
   }
 }
@@ -323,18 +327,23 @@ void FixIsphFluid::utils_print(const std::string &text) {
 // thermo lines before a failure are not lost.
 void FixIsphFluid::fail_one(const std::string &message) {
   if (screen) fflush(screen);
-  if (logfile) fflush(logfile);
+  if (logfile) {
+    fprintf(logfile, "ERROR on proc %d: %s\n", comm->me, message.c_str());
+    fflush(logfile);
+  }
   error->one(FLERR, message.c_str());
 }
 
 void FixIsphFluid::write_output() {
   if (!output_) return;
   const auto &p = solver_->particles();
+  std::string failure;
   try {
     output_->write(p, p.size(), solver_->time(), solver_->steps());
   } catch (const std::exception &e) {
-    fail_one(std::string("fix isph/fluid: output: ") + e.what());
+    failure = std::string("fix isph/fluid: output: ") + e.what();
   }
+  if (!failure.empty()) fail_one(failure);
 }
 
 void FixIsphFluid::check_time_step() {
@@ -358,11 +367,15 @@ void FixIsphFluid::check_time_step() {
 void FixIsphFluid::end_of_step() {
   if (update->ntimestep % every_ != 0) return;
   const auto t0 = std::chrono::steady_clock::now();
+  std::string failure;
   try {
     solver_->step(every_ * update->dt);
   } catch (const std::exception &e) {
+    failure = std::string("fix isph/fluid: ") + e.what();
+  }
+  if (!failure.empty()) {
     write_output(); // the state that failed, for inspection
-    fail_one(std::string("fix isph/fluid: ") + e.what());
+    fail_one(failure);
   }
   wall_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ppe_iterations_ += solver_->last_step().ppe.iterations;

@@ -1,6 +1,10 @@
 #include "isph/neighbours.h"
 
 #include <algorithm>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -125,22 +129,41 @@ void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, dou
     }
   }
 
-  // Two passes: count, then fill, each parallel over particles.
+  // One search pass: each thread takes a contiguous block of particles and appends their
+  // neighbours to its own buffer; the blocks are then copied into place behind the offsets.
   offset_.assign(n + 1, 0);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!needs_list_[i]) continue;
-    std::uint32_t count = 0;
-    for_each_neighbour(i, [&count](std::uint32_t) { ++count; });
-    offset_[i + 1] = count;
-  }
-  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
-  neighbour_.resize(offset_[n]);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!needs_list_[i]) continue;
-    std::uint32_t k = offset_[i];
-    for_each_neighbour(i, [&](std::uint32_t j) { neighbour_[k++] = j; });
+  int threads = 1;
+#ifdef _OPENMP
+  threads = omp_get_max_threads();
+#endif
+  buffers_.resize(threads);
+#pragma omp parallel num_threads(threads)
+  {
+    int t = 0;
+#ifdef _OPENMP
+    t = omp_get_thread_num();
+#endif
+    const std::size_t first = n * t / threads, last = n * (t + 1) / threads;
+    auto &buffer = buffers_[t];
+    buffer.clear();
+    for (std::size_t i = first; i < last; ++i) {
+      if (needs_list_[i])
+        for_each_neighbour(i, [&buffer](std::uint32_t j) { buffer.push_back(j); });
+      offset_[i + 1] = static_cast<std::uint32_t>(buffer.size());
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      // Block-local counts to global offsets.
+      std::uint32_t base = 0;
+      for (int b = 0; b < threads; ++b) {
+        const std::size_t lo = n * b / threads, hi = n * (b + 1) / threads;
+        for (std::size_t i = lo; i < hi; ++i) offset_[i + 1] += base;
+        base += static_cast<std::uint32_t>(buffers_[b].size());
+      }
+      neighbour_.resize(base);
+    }
+    std::copy(buffer.begin(), buffer.end(), neighbour_.begin() + offset_[first]);
   }
 }
 

@@ -52,6 +52,7 @@ private:
   std::vector<std::uint32_t> cell_of_, cell_start_, sorted_;
   std::vector<std::uint32_t> offset_, neighbour_;
   std::vector<std::uint8_t> cell_active_, needs_list_;
+  std::vector<std::vector<std::uint32_t>> buffers_; // one per thread, kept between builds
 };
 
 } // namespace isph

@@ -42,7 +42,8 @@ public:
                             std::vector<double> &x, const SolverControl &control) = 0;
 };
 
-// Names accepted: "eigen-cg" (Jacobi-preconditioned CG), "eigen-ic" (incomplete-Cholesky CG).
+// Names accepted: "eigen-cg" (Jacobi-preconditioned CG), "eigen-ic" (incomplete-Cholesky CG),
+// "hypre-amg" (CG preconditioned by a BoomerAMG V-cycle).
 // Throws std::invalid_argument listing the valid names for anything else.
 std::unique_ptr<PressureSolver> make_pressure_solver(const std::string &name);
 std::vector<std::string> pressure_solver_names();
