@@ -60,7 +60,7 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"pressure_gradient", "corrected|symmetric|difference", "corrected",
        "pressure gradient of the corrector (symmetric is the paper's Eq. (29))"},
       {"shifting", "A", "2", "particle shifting coefficient (Skillen et al. 2013); 0: off"},
-      {"ppe_solver", "eigen-cg|eigen-ic", "eigen-cg", "linear solver of the PPE"},
+      {"ppe_solver", "isph-cg|eigen-cg|eigen-ic|hypre-amg", "isph-cg", "linear solver of the PPE"},
       {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
       {"ppe_maxiter", "N", "1000", "iteration limit of the PPE solve"},
       {"dt_check", "warn|error|off", "warn", "what to do when dt_ISPH exceeds the CFL/viscous limit"},
