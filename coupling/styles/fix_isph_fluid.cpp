@@ -49,6 +49,12 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"nu", "value", "required", "kinematic viscosity nu_f (length^2/time)"},
       {"gravity", "gx gy gz", "required", "gravitational acceleration g (length/time^2)"},
       {"fill", "region-ID ...", "required", "LIGGGHTS regions filled with water at start"},
+      {"porous", "region-ID porosity eps d50 D", "none",
+       "fixed porous zone (repeatable): porosity eps, mean grain diameter D50 (length)"},
+      {"alpha", "value", "150", "coefficient of the linear resistance, Eq. (7)"},
+      {"beta", "value", "0.5", "coefficient of the non-linear resistance, Eq. (8)"},
+      {"porosity_min", "value", "0.2", "floor of the porosity computed by Eq. (32)"},
+      {"head_datum", "z", "0", "height (along -g) where the piezo head Eq. (56) is zero"},
       {"every", "N", "1", "one fluid step every N DEM steps: dt_ISPH = N dt"},
       {"gamma", "value", "0.01", "relaxation coefficient of the stabilized PPE, Eq. (31)"},
       {"smoothing", "h/r0", "1.2", "smoothing length h in units of r0; r_e = 2h"},
@@ -155,6 +161,23 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     }
     else if (key == "fill") fill_regions_ = words(k, "fill");
     else if (key == "solid") solid_regions_ = words(k, "solid");
+    else if (key == "porous") {
+      PorousZone zone{word(k, "porous"), 0.0, 0.0};
+      if (k + 4 >= narg)
+        fail("keyword 'porous' expects: porous region-ID porosity eps d50 D");
+      if (std::strcmp(arg[k + 1], "porosity") != 0 || std::strcmp(arg[k + 3], "d50") != 0)
+        fail("keyword 'porous' expects: porous region-ID porosity eps d50 D");
+      zone.porosity = number(k + 2, "porous ... porosity");
+      zone.d50 = number(k + 4, "porous ... d50");
+      if (!(zone.porosity > 0.0 && zone.porosity < 1.0)) fail("keyword 'porous': porosity must be in (0, 1)");
+      if (!(zone.d50 > 0.0)) fail("keyword 'porous': d50 must be > 0");
+      porous_zones_.push_back(zone);
+      k += 5;
+    }
+    else if (key == "alpha") s.alpha = number(k++, "alpha");
+    else if (key == "beta") s.beta = number(k++, "beta");
+    else if (key == "porosity_min") s.porosity_min = number(k++, "porosity_min");
+    else if (key == "head_datum") s.head_datum = number(k++, "head_datum");
     else if (key == "every") {
       every_ = integer(k++, "every");
       if (every_ < 1) fail("keyword 'every' expects N >= 1");
@@ -262,6 +285,13 @@ void FixIsphFluid::build_fluid(const isph::FluidSettings &s) {
   if (fluid == 0) error->all(FLERR, "fix isph/fluid: the fill regions hold no lattice site of the box");
   solver_->build_walls();
   if (!solid.empty()) solver_->add_solid([&](const isph::Vec3 &r) { return inside_any(solid, r); });
+  for (const auto &zone : porous_zones_) {
+    Region *reg = region(zone.region);
+    if (solver_->add_porous_zone([&](const isph::Vec3 &r) { return reg->match(r.x, r.y, r.z) != 0; },
+                                 zone.porosity, zone.d50) == 0)
+      error->all(FLERR, ("fix isph/fluid: porous region '" + zone.region +
+                         "' holds no lattice site of the box").c_str());
+  }
   (void)s;
 }
 
@@ -289,7 +319,11 @@ void FixIsphFluid::report_settings() {
   for (auto k : p.kind) (k == isph::Kind::fluid ? fluid : walls)++;
   std::ostringstream out;
   out << "fix isph/fluid resolved settings:\n"
-      << "  effects: free-surface water (porosity 1 everywhere, no coupling)\n"
+      << "  effects: free-surface water"
+      << (porous_zones_.empty() ? std::string(" (porosity 1 everywhere, no coupling)")
+                                : ", fixed porous zones (porosity Eq. (32), resistance Eq. (6)-(8), "
+                                  "alpha " + std::to_string(s.alpha) + ", beta " + std::to_string(s.beta) + ")")
+      << "\n"
       << "  dimension " << s.dimension << ", r0 " << s.spacing << ", h " << s.h() << ", r_e "
       << s.support() << ", eta^2 " << 1e-4 * 0.25 * s.h() * s.h() << "\n"
       << "  dt_ISPH " << every_ * update->dt << " = " << every_ << " x dt_DEM " << update->dt << "\n"
@@ -338,8 +372,14 @@ void FixIsphFluid::write_output() {
   if (!output_) return;
   const auto &p = solver_->particles();
   std::string failure;
+  std::vector<isph::OutputWriter::ScalarField> scalars;
+  std::vector<isph::OutputWriter::VectorField> vectors;
+  if (solver_->porous()) {
+    scalars.push_back({"piezo_head", &solver_->piezo_head()});
+    vectors.push_back({"hydraulic_gradient", &solver_->hydraulic_gradient()});
+  }
   try {
-    output_->write(p, p.size(), solver_->time(), solver_->steps());
+    output_->write(p, p.size(), solver_->time(), solver_->steps(), scalars, vectors);
   } catch (const std::exception &e) {
     failure = std::string("fix isph/fluid: output: ") + e.what();
   }

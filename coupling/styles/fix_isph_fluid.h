@@ -58,6 +58,11 @@ private:
   std::string output_path_ = "isph_output";
   std::vector<std::string> fill_regions_, solid_regions_;
   std::vector<double> probes_; // x y z of each pressure probe
+  struct PorousZone {
+    std::string region;
+    double porosity, d50;
+  };
+  std::vector<PorousZone> porous_zones_;
   bool reported_ = false;
   long dt_warnings_ = 0;
   double wall_seconds_ = 0.0; // wall time spent in fluid steps

@@ -11,6 +11,7 @@
 #include "isph/fluid_solver.h"
 
 #include "isph/operators.h"
+#include "isph/porous_resistance.h"
 
 #include <algorithm>
 #include <chrono>
@@ -148,10 +149,117 @@ std::size_t FluidSolver::add_solid(const std::function<bool(const Vec3 &)> &soli
   return added;
 }
 
+std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)> &inside,
+                                         double porosity, double d50) {
+  if (!(porosity > 0.0 && porosity < 1.0))
+    throw std::invalid_argument("isph: porous zone porosity must be in (0, 1)");
+  if (!(d50 > 0.0)) throw std::invalid_argument("isph: porous zone d50 must be > 0");
+  if (prepared_) throw std::logic_error("isph: porous zones must be added before the first step");
+  const auto &s = settings_;
+  const int dims = s.dimension;
+  int n[3] = {1, 1, 1};
+  for (int a = 0; a < dims; ++a) n[a] = static_cast<int>(std::lround(s.box.length(a) / s.spacing));
+  const double volume = (1.0 - porosity) * s.particle_volume();
+  std::size_t added = 0;
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        Vec3 r(s.box.lo.x + (i + 0.5) * s.spacing, s.box.lo.y + (j + 0.5) * s.spacing,
+               dims == 3 ? s.box.lo.z + (k + 0.5) * s.spacing : grid_lo_.z);
+        if (!inside(r)) continue;
+        solids_.add(r, volume, d50);
+        ++added;
+      }
+  return added;
+}
+
+// Eq. (32): <eps_f>_i = 1 - sum_{solids k} V_sk W_ik / (1 - sum_{walls j} m_j/rho_f W_ij), with
+// the grain diameter seen by i as the V_s W-weighted mean of the solids' diameters. Skipped in
+// scenes without solids (porosity stays 1). Floored at porosity_min.
+void FluidSolver::compute_porosity() {
+  if (solids_.empty()) return;
+  const auto &s = settings_;
+  solid_bins_.build(solids_.position, s.box, s.support(), grid_lo_, grid_hi_);
+  const std::size_t n = particles_.size();
+  const Neighbourhood nb = neighbourhood();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (particles_.kind[i] != Kind::fluid) continue;
+    double solid = 0.0, diameter = 0.0;
+    solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
+      const double w = solids_.volume[k] * kernel_.value(norm(r));
+      solid += w;
+      diameter += w * solids_.diameter[k];
+    });
+    double wall = 0.0;
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      if (!is_wall(particles_.kind[j])) continue;
+      wall += particles_.mass[j] / s.density * kernel_.value(norm(nb.r_ij(i, j)));
+    }
+    const double open = std::max(1.0 - wall, 1e-6);
+    particles_.porosity[i] = std::clamp(1.0 - solid / open, s.porosity_min, 1.0);
+    particles_.grain_diameter[i] = solid > 0.0 ? diameter / solid : 0.0;
+  }
+}
+
+// Once, before the first step: neighbours, porosity and (for the water filled in at the start)
+// the apparent mass eps rho r0^d of Eq. (35)-(36), so that a lattice in a porous zone starts at
+// its apparent density.
+void FluidSolver::prepare() {
+  if (prepared_) return;
+  build_neighbours();
+  if (porous()) {
+    compute_porosity();
+    // Eq. (35)-(36): a lattice particle keeps the volume r0^d, so its mass is eps rho_f r0^d.
+    const double volume = settings_.particle_volume();
+    for (std::size_t i = 0; i < particles_.size(); ++i)
+      if (particles_.kind[i] == Kind::fluid)
+        particles_.mass[i] = particles_.porosity[i] * settings_.density * volume;
+  }
+  compute_density();
+  detect_free_surface();
+  if (porous()) compute_head();
+  prepared_ = true;
+}
+
+// Eq. (56): Delta H_i = p_i / (rho_f |g|) + Delta z_i, Delta z the height above head_datum along
+// -g; Eq. (57): i_i = <grad Delta H>_i in the symmetric form with the apparent density. A wall
+// particle's head, through the hydrostatic pressure extension, equals the fluid particle's.
+void FluidSolver::compute_head() {
+  const auto &s = settings_;
+  const std::size_t n = particles_.size();
+  const double g = norm(s.gravity);
+  piezo_head_.assign(n, 0.0);
+  hydraulic_gradient_.assign(n, Vec3());
+  if (g == 0.0) return;
+  const Vec3 up = s.gravity * (-1.0 / g);
+  for (std::size_t i = 0; i < n; ++i)
+    piezo_head_[i] = particles_.pressure[i] / (s.density * g) + dot(up, particles_.position[i]) - s.head_datum;
+  const Neighbourhood nb = neighbourhood();
+  const auto &kind = particles_.kind;
+  const auto &porosity = particles_.porosity;
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (kind[i] != Kind::fluid) continue;
+    const auto density = [&](std::size_t j) {
+      return is_wall(kind[j]) ? porosity[i] * s.density : operator_density(j);
+    };
+    const auto head = [&](std::size_t j) { return is_wall(kind[j]) ? piezo_head_[i] : piezo_head_[j]; };
+    hydraulic_gradient_[i] = gradient_symmetric_volume(nb, i, density, head);
+  }
+}
+
 void FluidSolver::sort_by_cell() {
   const auto &order = neighbours_.sort_order(particles_.position, settings_.box,
                                              settings_.support(), grid_lo_, grid_hi_);
   particles_.reorder(order);
+}
+
+Neighbourhood FluidSolver::neighbourhood() const {
+  Neighbourhood nb{particles_, neighbours_, kernel_, settings_.box, eta2_};
+  if (porous()) nb.porosity = &particles_.porosity;
+  return nb;
 }
 
 // Lists for the fluid and for the wall particles near it; walls far from water get none.
@@ -164,7 +272,9 @@ void FluidSolver::build_neighbours() {
 }
 
 void FluidSolver::update_neighbours_and_density() {
+  if (!prepared_) { prepare(); return; }
   build_neighbours();
+  compute_porosity();
   compute_density();
   detect_free_surface();
 }
@@ -173,7 +283,7 @@ void FluidSolver::update_neighbours_and_density() {
 // by its perfect-lattice value, so that a particle in an undisturbed lattice has exactly
 // eps rho_f. Eq. (31) compares it with eps rho_f.
 void FluidSolver::compute_density() {
-  const Neighbourhood nb{particles_, neighbours_, kernel_, settings_.box, eta2_};
+  const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   const double inv_lattice = 1.0 / lattice_sum_;
 #pragma omp parallel for schedule(static)
@@ -181,6 +291,12 @@ void FluidSolver::compute_density() {
     particles_.apparent_density[i] =
         particles_.kind[i] == Kind::fluid ? summation_density(nb, i) * inv_lattice : 0.0;
   }
+}
+
+// The density that turns a particle's mass into its volume in the SPH sums: the apparent density
+// eps rho_f of Eq. (35), so a particle's volume is Eq. (36), V = m / (eps rho_f).
+double FluidSolver::operator_density(std::size_t j) const {
+  return particles_.porosity[j] * settings_.density;
 }
 
 // Free surface: a particle whose kernel support is not filled by fluid and walls, i.e. whose
@@ -200,39 +316,57 @@ void FluidSolver::detect_free_surface() {
   }
 }
 
-// Predictor, Eq. (23) with eps = 1: v* = v^n + dt (g + nu lap v^n). The wall particles get the
-// predicted velocity described at the top of this file.
+// Predictor, Eq. (23), with the resistance Eq. (6) taken point-implicitly: with
+// beta_i = C_r/eps + dt (a + b |v_D^n|),
+//   v_D* = [C_r/eps v_D^n + dt (g + nu_E lap v_D^n)] / beta_i,
+// and the corrector divides by the same beta_i, so a dt >> 1 (fine sand) stays stable and the
+// steady state is exactly g = (a + b |v_D|) v_D (Darcy-Forchheimer). At eps = 1, beta = 1 and
+// this is v* = v^n + dt (g + nu lap v^n). Wall particles get the predicted velocity described
+// at the top of this file (divided by the fluid neighbour's beta where it is used).
 void FluidSolver::predict(double dt) {
   const auto &s = settings_;
-  const Neighbourhood nb{particles_, neighbours_, kernel_, s.box, eta2_};
+  const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   predicted_velocity_.resize(n);
+  beta_.assign(n, 1.0);
   const auto &kind = particles_.kind;
   const auto &v = particles_.velocity;
   const auto &porosity = particles_.porosity;
   const double rho = s.density;
   const bool no_slip = s.no_slip;
   const bool viscous = s.viscosity > 0.0;
+  const bool porous_scene = porous();
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) {
       predicted_velocity_[i] = v[i] + (s.gravity - particles_.acceleration[i]) * dt;
       continue;
     }
+    const double eps = porosity[i];
     Vec3 acceleration = s.gravity;
     if (viscous) {
-      // Eq. (21) applied to each velocity component; a no-slip wall contributes its own
-      // velocity, a slip wall nothing.
+      // Eq. (21) applied to each velocity component with nu_E of Eq. (5); a no-slip wall
+      // contributes its own velocity, a slip wall nothing.
       const auto density = [&](std::size_t j) {
-        return is_wall(kind[j]) ? porosity[i] * rho : porosity[j] * rho;
+        return is_wall(kind[j]) ? porosity[i] * rho : operator_density(j);
       };
       const auto value = [&](std::size_t j) {
         if (!is_wall(kind[j])) return v[j];
         return no_slip ? v[j] : v[i];
       };
-      acceleration += laplacian<Vec3>(nb, i, density, value) * s.viscosity;
+      acceleration += laplacian_volume<Vec3>(nb, i, density, value) *
+                      effective_viscosity(s.viscosity, 0.0, eps);
     }
-    predicted_velocity_[i] = v[i] + acceleration * dt;
+    if (!porous_scene || eps >= 1.0) {
+      predicted_velocity_[i] = v[i] + acceleration * dt;
+    } else {
+      const double d50 = particles_.grain_diameter[i];
+      const double c_r = inertial_coefficient(eps);                      // Eq. (4)
+      const double a = linear_resistance(s.alpha, s.viscosity, eps, d50); // Eq. (7)
+      const double b = nonlinear_resistance(s.beta, eps, d50);            // Eq. (8)
+      beta_[i] = c_r / eps + dt * (a + b * norm(v[i]));                   // Eq. (6), implicit
+      predicted_velocity_[i] = (v[i] * (c_r / eps) + acceleration * dt) / beta_[i];
+    }
     if (s.dimension == 2) predicted_velocity_[i].z = 0.0;
   }
 }
@@ -241,7 +375,7 @@ void FluidSolver::predict(double dt) {
 // fluid particles that are not on the free surface.
 void FluidSolver::assemble_ppe(double dt) {
   const auto &s = settings_;
-  const Neighbourhood nb{particles_, neighbours_, kernel_, s.box, eta2_};
+  const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   const auto &kind = particles_.kind;
   const auto &surface = particles_.free_surface;
@@ -249,9 +383,10 @@ void FluidSolver::assemble_ppe(double dt) {
   const double rho = s.density;
 
   // Unknowns: fluid particles off the free surface. A group of them that touches no free-surface
-  // particle (water pocketed against a wall, a closed tank) would make the system singular
-  // (pure Neumann): one particle of each such group is pinned at p = 0, the pressure level a
-  // closed volume leaves free.
+  // particle (a closed or periodic volume, water pocketed against a wall) has a pure Neumann
+  // problem: its matrix is singular with the constant as null vector. Such a floating group keeps
+  // every equation; its right-hand side is made compatible (mean removed) and, after the solve,
+  // its lowest pressure is set to 0, the level a closed volume leaves free.
   ppe_row_.assign(n, -1);
   std::vector<std::uint32_t> parent(n);
   for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
@@ -274,14 +409,22 @@ void FluidSolver::assemble_ppe(double dt) {
   for (std::size_t i = 0; i < n; ++i)
     if (unknown(i) && anchored[i]) anchored[root(static_cast<std::uint32_t>(i))] = 1;
   ppe_particle_.clear();
-  pinned_ = 0;
+  floating_.clear();
+  std::vector<int> group_of_root(n, -1);
   for (std::size_t i = 0; i < n; ++i) {
     if (!unknown(i)) continue;
     const auto r = root(static_cast<std::uint32_t>(i));
-    if (!anchored[r]) { anchored[r] = 1; ++pinned_; continue; } // i is the first of its group
     ppe_row_[i] = static_cast<int>(ppe_particle_.size());
     ppe_particle_.push_back(i);
+    if (!anchored[r]) {
+      if (group_of_root[r] < 0) {
+        group_of_root[r] = static_cast<int>(floating_.size());
+        floating_.emplace_back();
+      }
+      floating_[group_of_root[r]].push_back(ppe_row_[i]);
+    }
   }
+  pinned_ = floating_.size();
   const int rows = static_cast<int>(ppe_particle_.size());
   auto &A = ppe_matrix_;
   A.rows = rows;
@@ -303,11 +446,25 @@ void FluidSolver::assemble_ppe(double dt) {
   for (int r = 0; r < rows; ++r) {
     const std::size_t i = ppe_particle_[r];
     const double rho_hat_i = apparent(i);
+    const double beta_i = beta_[i];
+    // Row i is multiplied by its apparent volume V_i = m_i / rho_hat_i: V_i V_j is symmetric where
+    // volumes differ (water that entered a porous zone swells to r0^d / eps), so CG sees a
+    // symmetric matrix; the equations are unchanged.
+    const double row_volume = particles_.mass[i] / operator_density(i);
     // Eq. (26): divergence of the predicted Darcy velocity.
-    const double div = divergence(nb, i, apparent, [&](std::size_t j) {
+    const double div = divergence_volume(nb, i, [&](std::size_t j) {
+      return is_wall(kind[j]) ? rho_hat_i : operator_density(j);
+    }, [&](std::size_t j) {
+      if (is_wall(kind[j]))
+        return particles_.velocity[j] + (s.gravity - particles_.acceleration[j]) * (dt / beta_i);
       return predicted_velocity_[j];
     });
-    // Eq. (31): C_r/eps (rho_f/dt div + gamma (rho_hat - <rho_hat>)/dt^2); C_r = eps = 1 here.
+    // Eq. (31): C_r/eps (rho_f/dt div + gamma (rho_hat - <rho_hat>)/dt^2). The factor C_r/eps
+    // (here beta, which adds the implicit resistance) moves into the Laplacian as the pair
+    // coefficient K_ij = (1/beta_i + 1/beta_j) / 2: the same as Eq. (31) inside a uniform zone;
+    // where beta jumps (open water on a porous layer) it is the mean that makes still water, with
+    // v* = g dt / beta on both sides, an exact discrete solution. Eq. (31) as written (K = 1,
+    // source times beta_i) is not: it drives spurious flow at the interface.
     double source = rho / dt * div +
                     s.gamma * (rho_hat_i - particles_.apparent_density[i]) / (dt * dt);
     // Eq. (27), one coefficient per neighbour.
@@ -317,30 +474,38 @@ void FluidSolver::assemble_ppe(double dt) {
       const auto j = neighbours_[k];
       const Vec3 rij = nb.r_ij(i, j);
       if (is_wall(kind[j])) {
-        const double c = laplacian_coefficient(nb, rij, particles_.mass[j], rho_hat_i, rho_hat_i);
+        const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / rho_hat_i) / beta_i;
         // Known wall term: c (p_w - p_i) with the hydrostatic extension.
         source -= c * rho * dot(s.gravity - particles_.acceleration[j], rij);
         continue;
       }
-      const double c = laplacian_coefficient(nb, rij, particles_.mass[j], rho_hat_i, apparent(j));
+      const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) *
+                       0.5 * (1.0 / beta_i + 1.0 / beta_[j]);
       diagonal += c;
       if (ppe_row_[j] >= 0) {
         A.column[slot] = ppe_row_[j];
-        A.value[slot] = -c;
+        A.value[slot] = -c * row_volume;
         ++slot;
       } // free-surface neighbour: p_j = 0 adds only to the diagonal
     }
     A.column[A.row_start[r]] = r;
-    A.value[A.row_start[r]] = diagonal;
-    ppe_rhs_[r] = -source;
+    A.value[A.row_start[r]] = diagonal * row_volume;
+    ppe_rhs_[r] = -source * row_volume;
     ppe_solution_[r] = particles_.pressure[i]; // warm start
+  }
+  for (const auto &group : floating_) { // compatible right-hand side of a pure Neumann group
+    double mean = 0.0;
+    for (int r : group) mean += ppe_rhs_[r];
+    mean /= static_cast<double>(group.size());
+    for (int r : group) ppe_rhs_[r] -= mean;
   }
 }
 
-// Corrector Eq. (24) with the pressure gradient Eq. (29), then the position update Eq. (30).
+// Corrector Eq. (24) with the pressure gradient Eq. (29), then the piezo head and hydraulic
+// gradient (porous scenes), then the position update Eq. (30).
 void FluidSolver::correct(double dt) {
   const auto &s = settings_;
-  const Neighbourhood nb{particles_, neighbours_, kernel_, s.box, eta2_};
+  const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   const auto &kind = particles_.kind;
   const auto &porosity = particles_.porosity;
@@ -351,7 +516,7 @@ void FluidSolver::correct(double dt) {
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) continue;
     const auto density = [&](std::size_t j) {
-      return is_wall(kind[j]) ? porosity[i] * rho : porosity[j] * rho;
+      return is_wall(kind[j]) ? porosity[i] * rho : operator_density(j);
     };
     const auto pressure = [&](std::size_t j) {
       if (!is_wall(kind[j])) return p[j];
@@ -359,19 +524,21 @@ void FluidSolver::correct(double dt) {
     };
     Vec3 grad_p;
     switch (s.pressure_gradient) {
-    case GradientForm::symmetric: grad_p = gradient_symmetric(nb, i, density, pressure); break;
+    case GradientForm::symmetric: grad_p = gradient_symmetric_volume(nb, i, density, pressure); break;
     case GradientForm::difference: grad_p = gradient(nb, i, density, pressure); break;
     case GradientForm::corrected:
       // Near the free surface (cut support) the corrected Eq. (19); in the bulk, and where the
       // correction is ill-conditioned, the paper's momentum-conserving Eq. (29).
       if (!(particles_.apparent_density[i] < s.correction_ratio * porosity[i] * rho &&
             gradient_corrected(nb, i, density, pressure, 0.25, grad_p)))
-        grad_p = gradient_symmetric(nb, i, density, pressure);
+        grad_p = gradient_symmetric_volume(nb, i, density, pressure);
       break;
     }
-    v[i] = predicted_velocity_[i] - grad_p * (dt / rho); // Eq. (24), eps = C_r = 1
+    // Eq. (24): dv_D = -eps dt / (C_r rho) grad p, with the implicit resistance: / (rho beta_i)
+    v[i] = predicted_velocity_[i] - grad_p * (dt / (rho * beta_[i]));
     if (s.dimension == 2) v[i].z = 0.0;
   }
+  if (porous()) compute_head();
   // Eq. (30): r^{n+1} = r^n + v_D^{n+1} / eps dt
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] != Kind::fluid) continue;
@@ -420,7 +587,7 @@ void FluidSolver::correct(double dt) {
 // diffuses nor swells. The shift is capped at 0.1 r0 per step.
 void FluidSolver::shift(double dt) {
   const auto &s = settings_;
-  const Neighbourhood nb{particles_, neighbours_, kernel_, s.box, eta2_};
+  const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   const auto &kind = particles_.kind;
   shift_.assign(n, Vec3());
@@ -459,7 +626,9 @@ StepReport FluidSolver::step(double dt) {
   if (settings_.sort_every > 0 && steps_ % settings_.sort_every == 0) sort_by_cell();
   build_neighbours();
   times_.neighbours += seconds_since(t0);
-  // 2. Porosity: 1 everywhere (no porous effect in this scene).
+  // 2. Porosity, Eq. (32), from the solids (fixed zones); skipped where the scene has none.
+  if (!prepared_) prepare();
+  compute_porosity();
   // 3. Apparent density <rho_hat>, the stabilization term's measure of compression.
   t0 = Clock::now();
   compute_density();
@@ -476,6 +645,11 @@ StepReport FluidSolver::step(double dt) {
   times_.assembly += seconds_since(t0);
   t0 = Clock::now();
   report.ppe = pressure_solver_->solve(ppe_matrix_, ppe_rhs_, ppe_solution_, settings_.ppe);
+  for (const auto &group : floating_) { // a floating group's lowest pressure is 0
+    double lowest = ppe_solution_[group.front()];
+    for (int r : group) lowest = std::min(lowest, ppe_solution_[r]);
+    for (int r : group) ppe_solution_[r] -= lowest;
+  }
   times_.solve += seconds_since(t0);
   report.ppe_unknowns = ppe_particle_.size();
   report.pinned = pinned_;

@@ -5,9 +5,11 @@
 
 #include "isph/kernel.h"
 #include "isph/neighbours.h"
+#include "isph/operators.h"
 #include "isph/particles.h"
 #include "isph/pressure_solver.h"
 #include "isph/settings.h"
+#include "isph/solid_phase.h"
 
 #include <functional>
 #include <memory>
@@ -20,7 +22,7 @@ struct StepReport {
   SolveReport ppe;
   std::size_t ppe_unknowns = 0;
   std::size_t free_surface_particles = 0;
-  std::size_t pinned = 0;           // PPE unknowns pinned at p = 0 (groups with no free surface)
+  std::size_t pinned = 0;           // floating PPE groups (no free surface): lowest p set to 0
   long wall_reflections = 0;        // particles reflected at a wall face since the start
   double dt_limit_cfl = 0.0;     // 0.25 h / v_max (cfl from the settings)
   double dt_limit_viscous = 0.0; // 0.125 h^2 / nu
@@ -57,6 +59,20 @@ public:
   // removing any fluid there. Returns the count.
   std::size_t add_solid(const std::function<bool(const Vec3 &)> &solid);
 
+  // Adds a fixed porous zone: solid points with V_s = (1 - porosity) r0^d and diameter d50 on
+  // the lattice sites where inside(x) holds (Eq. (32) then smooths the zone's edge). Call
+  // before the first step; fluid filled into the zone gets the apparent mass eps rho r0^d.
+  std::size_t add_porous_zone(const std::function<bool(const Vec3 &)> &inside, double porosity,
+                              double d50);
+  bool porous() const { return !solids_.empty(); }
+  const SolidPhase &solids() const { return solids_; }
+
+  // Piezo head Eq. (56) and hydraulic gradient Eq. (57) of each particle, from the last step
+  // (computed when the scene is porous or compute_head() is called).
+  const std::vector<double> &piezo_head() const { return piezo_head_; }
+  const std::vector<Vec3> &hydraulic_gradient() const { return hydraulic_gradient_; }
+  void compute_head();
+
   // Advances the fluid by dt: neighbours, density, predictor Eq. (23), free surface, PPE
   // Eq. (31), corrector Eq. (24), position update Eq. (30).
   StepReport step(double dt);
@@ -79,6 +95,10 @@ public:
   void update_neighbours_and_density();
 
 private:
+  Neighbourhood neighbourhood() const;
+  double operator_density(std::size_t j) const;
+  void prepare();
+  void compute_porosity();
   void sort_by_cell();
   void build_neighbours();
   void compute_density();
@@ -105,9 +125,16 @@ private:
 
   // Work arrays of one step.
   std::vector<Vec3> predicted_velocity_, shift_;
+  std::vector<double> beta_; // C_r/eps + dt (a + b |v|): the implicit momentum coefficient
+  SolidPhase solids_;
+  PointBins solid_bins_;
+  bool prepared_ = false;
+  std::vector<double> piezo_head_;
+  std::vector<Vec3> hydraulic_gradient_;
   std::vector<std::uint8_t> active_; // fluid flags handed to the neighbour search
   std::vector<int> ppe_row_; // PPE row of each particle, -1 for none
   std::vector<std::size_t> ppe_particle_;
+  std::vector<std::vector<int>> floating_; // PPE rows of each group with no free surface
   CsrMatrix ppe_matrix_;
   std::vector<double> ppe_rhs_, ppe_solution_;
   StepReport last_;

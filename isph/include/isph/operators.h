@@ -25,6 +25,15 @@ struct Neighbourhood {
   const CubicSplineKernel &kernel;
   const Box &box;
   double eta2; // eta^2 of Eq. (21), 1e-4 (h/2)^2 in the paper
+  // When set, a wall neighbour j of particle i counts with the apparent mass eps_i m_j: the wall
+  // stands in for the medium next to it, so that it fills i's kernel with the same apparent
+  // volume m/rho_hat = r0^d as a fluid neighbour would (in a porous zone as in open water).
+  const std::vector<double> *porosity = nullptr;
+
+  double mass(std::size_t i, std::size_t j) const {
+    if (porosity && particles.kind[j] != Kind::fluid) return particles.mass[j] * (*porosity)[i];
+    return particles.mass[j];
+  }
 
   // r_ij = x_j - x_i with periodic images.
   Vec3 r_ij(std::size_t i, std::size_t j) const {
@@ -39,7 +48,7 @@ T interpolate(const Neighbourhood &nb, std::size_t i, Density density, Value val
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += value(j) * (nb.particles.mass[j] / density(j) * nb.kernel.value(norm(r)));
+    sum += value(j) * (nb.mass(i, j) / density(j) * nb.kernel.value(norm(r)));
   }
   return sum;
 }
@@ -52,7 +61,7 @@ double divergence(const Neighbourhood &nb, std::size_t i, Density density, Value
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += nb.particles.mass[j] * dot(value(j) - phi_i, nb.kernel.gradient(r, norm(r)));
+    sum += nb.mass(i, j) * dot(value(j) - phi_i, nb.kernel.gradient(r, norm(r)));
   }
   return sum / density(i);
 }
@@ -65,7 +74,7 @@ Vec3 gradient(const Neighbourhood &nb, std::size_t i, Density density, Value val
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += nb.kernel.gradient(r, norm(r)) * (nb.particles.mass[j] * (value(j) - phi_i));
+    sum += nb.kernel.gradient(r, norm(r)) * (nb.mass(i, j) * (value(j) - phi_i));
   }
   return sum / density(i);
 }
@@ -84,7 +93,7 @@ bool gradient_corrected(const Neighbourhood &nb, std::size_t i, Density density,
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    const double volume = nb.particles.mass[j] / density(j);
+    const double volume = nb.mass(i, j) / density(j);
     const Vec3 g = nb.kernel.gradient(r, norm(r)) * volume;
     sum += g * (value(j) - phi_i);
     for (int a = 0; a < 3; ++a)
@@ -105,7 +114,7 @@ Vec3 gradient_symmetric(const Neighbourhood &nb, std::size_t i, Density density,
     const double rho_j = density(j);
     const Vec3 r = nb.r_ij(i, j);
     sum += nb.kernel.gradient(r, norm(r)) *
-           (nb.particles.mass[j] * (value(j) / (rho_j * rho_j) + term_i));
+           (nb.mass(i, j) * (value(j) / (rho_j * rho_j) + term_i));
   }
   return sum * rho_i;
 }
@@ -127,7 +136,57 @@ T laplacian(const Neighbourhood &nb, std::size_t i, Density density, Value value
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += (value(j) - phi_i) * laplacian_coefficient(nb, r, nb.particles.mass[j], rho_i, density(j));
+    sum += (value(j) - phi_i) * laplacian_coefficient(nb, r, nb.mass(i, j), rho_i, density(j));
+  }
+  return sum;
+}
+
+// Apparent-volume forms, V_j = m_j / rho_j in every term (in place of m_j / rho_i): the same as
+// Eq. (18), (20) and (21) where the density is uniform, and consistent across a jump of the
+// apparent density rho_hat = eps rho_f (open water on a porous layer), where the forms with
+// m_j / rho_i weigh the two sides unequally and still water does not stay still.
+
+// sum_j V_j (phi_j - phi_i) . grad W_ij     (Eq. (18), (26))
+template <class Density, class Value>
+double divergence_volume(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  const Vec3 phi_i = value(i);
+  double sum = 0.0;
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    sum += nb.mass(i, j) / density(j) * dot(value(j) - phi_i, nb.kernel.gradient(r, norm(r)));
+  }
+  return sum;
+}
+
+// sum_j V_j (phi_j + phi_i) grad W_ij       (Eq. (20), (29), (57))
+template <class Density, class Value>
+Vec3 gradient_symmetric_volume(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  const double phi_i = value(i);
+  Vec3 sum;
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    sum += nb.kernel.gradient(r, norm(r)) * (nb.mass(i, j) / density(j) * (value(j) + phi_i));
+  }
+  return sum;
+}
+
+// The pair coefficient 2 V_j (r_ij . grad W) / (r^2 + eta^2)   (Eq. (21), (27))
+inline double laplacian_volume_coefficient(const Neighbourhood &nb, const Vec3 &r, double volume_j) {
+  const double r2 = norm2(r);
+  return 2.0 * volume_j * r2 * nb.kernel.gradient_factor(std::sqrt(r2)) / (r2 + nb.eta2);
+}
+
+// sum_j coefficient_ij (phi_j - phi_i)
+template <class T, class Density, class Value>
+T laplacian_volume(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  const T phi_i = value(i);
+  T sum{};
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    sum += (value(j) - phi_i) * laplacian_volume_coefficient(nb, r, nb.mass(i, j) / density(j));
   }
   return sum;
 }
@@ -137,7 +196,7 @@ inline double summation_density(const Neighbourhood &nb, std::size_t i) {
   double sum = nb.particles.mass[i] * nb.kernel.value(0.0);
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
-    sum += nb.particles.mass[j] * nb.kernel.value(norm(nb.r_ij(i, j)));
+    sum += nb.mass(i, j) * nb.kernel.value(norm(nb.r_ij(i, j)));
   }
   return sum;
 }

@@ -24,6 +24,7 @@ struct Particles {
   std::vector<double> mass;      // m (constant per particle)
   std::vector<double> pressure;  // p
   std::vector<double> porosity;  // eps_f, Eq. (32); 1 outside porous zones
+  std::vector<double> grain_diameter; // D50 of the solids around, for Eq. (7)-(8); 0 outside
   std::vector<double> apparent_density; // numerical <rho_hat_f>_i, summation over neighbours
   std::vector<std::uint8_t> free_surface; // 1 where the Dirichlet condition p = 0 is applied
 
@@ -32,7 +33,7 @@ struct Particles {
   // Calls f(field) for every per-particle field.
   template <class F> void for_each_field(F &&f) {
     f(id); f(kind); f(position); f(velocity); f(acceleration); f(mass); f(pressure);
-    f(porosity); f(apparent_density); f(free_surface);
+    f(porosity); f(grain_diameter); f(apparent_density); f(free_surface);
   }
 
   void resize(std::size_t n) {

@@ -46,6 +46,11 @@ struct FluidSettings {
   int sort_every = 10;          // reorder particles by cell every this many steps
   TimeStepCheck dt_check = TimeStepCheck::warn;
   double cfl = 0.25;            // dt <= cfl * h / max speed
+  // Porous model, Eq. (6)-(8): empirical coefficients of the linear and non-linear resistance.
+  double alpha = 150.0;
+  double beta = 0.5;
+  double porosity_min = 0.2;    // floor of the fluid porosity from Eq. (32)
+  double head_datum = 0.0;      // height (along -g) where the piezo head Eq. (56) is zero
 
   double h() const { return smoothing_ratio * spacing; }
   double support() const { return 2.0 * h(); }
