@@ -675,8 +675,11 @@ StepReport FluidSolver::step(double dt) {
                                " has a non-finite position or pressure at step " +
                                std::to_string(steps_ + 1));
   }
-  const Diagnostics d = diagnostics();
-  report.dt_limit_cfl = d.max_speed > 0.0 ? settings_.cfl * settings_.h() / d.max_speed : 0.0;
+  double max_speed = 0.0; // of the intrinsic velocity, for the CFL limit
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    if (particles_.kind[i] == Kind::fluid)
+      max_speed = std::max(max_speed, norm(particles_.velocity[i]) / particles_.porosity[i]);
+  report.dt_limit_cfl = max_speed > 0.0 ? settings_.cfl * settings_.h() / max_speed : 0.0;
   report.dt_limit_viscous =
       settings_.viscosity > 0.0 ? 0.125 * settings_.h() * settings_.h() / settings_.viscosity : 0.0;
   time_ += dt;
@@ -704,6 +707,7 @@ double FluidSolver::probe_pressure(const Vec3 &point) const {
 // surface) counts m / <rho_hat>, so compression and expansion of the bulk show; the surface band,
 // where the summation density is cut by the missing air side, counts its nominal m / (eps rho_f).
 Diagnostics FluidSolver::diagnostics() const {
+  if (diagnostics_step_ == steps_) return diagnostics_; // thermo asks for each field in turn
   Diagnostics d;
   const double rho = settings_.density;
   const bool have_lists = neighbours_.size() == particles_.size();
@@ -728,6 +732,8 @@ Diagnostics FluidSolver::diagnostics() const {
     d.kinetic_energy += 0.5 * particles_.mass[i] * v2;
     d.max_speed = std::max(d.max_speed, std::sqrt(v2));
   }
+  diagnostics_ = d;
+  diagnostics_step_ = steps_;
   return d;
 }
 

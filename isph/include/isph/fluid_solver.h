@@ -138,6 +138,8 @@ private:
   CsrMatrix ppe_matrix_;
   std::vector<double> ppe_rhs_, ppe_solution_;
   StepReport last_;
+  mutable Diagnostics diagnostics_; // of step diagnostics_step_
+  mutable long diagnostics_step_ = -1;
   StageTimes times_;
 };
 
