@@ -35,7 +35,9 @@ enum Global {
   g_ppe_residual,
   g_fluid_time,
   g_density_error,
-  g_count = g_density_error
+  g_steps_per_second, // fluid steps per wall-clock second since the last call
+  g_time_left,        // estimated wall-clock seconds to the end of the current run
+  g_count = g_time_left
 };
 
 const char *face_names[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zhi"};
@@ -72,7 +74,7 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"dt_check", "warn|error|off", "warn", "what to do when dt_ISPH exceeds the CFL/viscous limit"},
       {"cfl", "value", "0.25", "CFL number: dt_ISPH <= cfl h / max speed"},
       {"sort_every", "N", "10", "reorder particles by cell every N fluid steps (0: never)"},
-      {"probe", "x y z", "none", "pressure sensor at a point, f_ID[9], [10], ... (repeatable)"},
+      {"probe", "x y z", "none", "pressure sensor at a point, f_ID[11], [12], ... (repeatable)"},
       {"output_every", "N", "0", "write HDF5/XDMF every N fluid steps (0: never)"},
       {"output_path", "dir", "isph_output", "folder of the fluid output"},
   };
@@ -423,6 +425,24 @@ void FixIsphFluid::end_of_step() {
   if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
 }
 
+// (fluid steps per wall-clock second over the last thermo interval, seconds left in this run),
+// evaluated once per step however many thermo columns ask.
+std::pair<double, double> FixIsphFluid::progress() {
+  const long steps = solver_->steps();
+  if (progress_step_ != steps) {
+    const auto now = std::chrono::steady_clock::now();
+    if (progress_step_ >= 0 && steps > progress_step_) {
+      const double seconds = std::chrono::duration<double>(now - progress_clock_).count();
+      steps_per_second_ = seconds > 0.0 ? (steps - progress_step_) / seconds : 0.0;
+    }
+    progress_step_ = steps;
+    progress_clock_ = now;
+  }
+  const double dem_steps_left = static_cast<double>(update->laststep - update->ntimestep);
+  const double fluid_steps_left = dem_steps_left / every_;
+  return {steps_per_second_, steps_per_second_ > 0.0 ? fluid_steps_left / steps_per_second_ : 0.0};
+}
+
 // Where the fluid's time went since the start, printed after each run (benchmarks parse it).
 void FixIsphFluid::post_run() {
   if (comm->me != 0) return;
@@ -456,6 +476,8 @@ double FixIsphFluid::compute_vector(int n) {
   case g_ppe_residual: return report.ppe.residual;
   case g_fluid_time: return solver_->time();
   case g_density_error: return d.density_error;
+  case g_steps_per_second: return progress().first;
+  case g_time_left: return progress().second;
   default: {
     const std::size_t probe = static_cast<std::size_t>(n - g_count);
     if (3 * probe + 2 >= probes_.size()) return 0.0;

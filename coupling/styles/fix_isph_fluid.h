@@ -9,7 +9,9 @@
 
 #include "fix.h"
 
+#include <chrono>
 #include <memory>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -50,6 +52,7 @@ private:
   void check_time_step();
   void utils_print(const std::string &text);
   void fail_one(const std::string &message);
+  std::pair<double, double> progress();
 
   std::unique_ptr<isph::FluidSolver> solver_;
   std::unique_ptr<isph::OutputWriter> output_;
@@ -67,6 +70,9 @@ private:
   long dt_warnings_ = 0;
   double wall_seconds_ = 0.0; // wall time spent in fluid steps
   long ppe_iterations_ = 0;   // summed over fluid steps
+  long progress_step_ = -1;   // fluid step of the last progress() evaluation
+  std::chrono::steady_clock::time_point progress_clock_;
+  double steps_per_second_ = 0.0;
 };
 
 } // namespace isphdem

@@ -69,3 +69,23 @@ def test_fluid_scene_same_on_one_and_two_ranks(isphdem, tmp_path):
     # The fluid is not yet decomposed: every rank computes it whole, so the output is the same
     # to the last digit.
     assert logs[1] == logs[2]
+
+
+def test_progress_globals_report_rate_and_time_left(isphdem, tmp_path):
+    script = tmp_path / "in.test"
+    script.write_text(BOX + f"fix water all isph/fluid {GOOD}\n"
+                      "thermo_style custom step f_water[9] f_water[10]\nthermo 10\nrun 40\n")
+    run_script(isphdem, script, tmp_path)
+    rows = []
+    for line in open(tmp_path / "log.run"):
+        words = line.split()
+        if len(words) == 3 and words[0].isdigit():
+            rows.append([float(w) for w in words])
+    assert [r[0] for r in rows] == [0, 10, 20, 30, 40]
+    rates = [r[1] for r in rows[1:]]
+    left = [r[2] for r in rows[1:]]
+    assert all(rate > 0 for rate in rates)
+    # Time left shrinks to zero at the last step and matches steps left / rate before it.
+    assert left[-1] == 0.0
+    for (step, rate, seconds) in rows[1:-1]:
+        assert abs(seconds - (40 - step) / rate) <= 1e-6 * max(1.0, seconds)
