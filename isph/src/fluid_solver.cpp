@@ -160,6 +160,10 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
   int n[3] = {1, 1, 1};
   for (int a = 0; a < dims; ++a) n[a] = static_cast<int>(std::lround(s.box.length(a) / s.spacing));
   const double volume = (1.0 - porosity) * s.particle_volume();
+  if (site_porosity_.empty()) {
+    for (int a = 0; a < 3; ++a) site_count_[a] = n[a];
+    site_porosity_.assign(static_cast<std::size_t>(n[0]) * n[1] * n[2], 1.0);
+  }
   std::size_t added = 0;
   for (int k = 0; k < n[2]; ++k)
     for (int j = 0; j < n[1]; ++j)
@@ -168,6 +172,7 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
                dims == 3 ? s.box.lo.z + (k + 0.5) * s.spacing : grid_lo_.z);
         if (!inside(r)) continue;
         solids_.add(r, volume, d50);
+        site_porosity_[(static_cast<std::size_t>(k) * n[1] + j) * n[0] + i] = porosity;
         ++added;
       }
   return added;
@@ -178,6 +183,7 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
 // scenes without solids (porosity stays 1). Floored at porosity_min.
 void FluidSolver::compute_porosity() {
   if (solids_.empty()) return;
+  update_medium_porosity();
   const auto &s = settings_;
   solid_bins_.build(solids_.position, s.box, s.support(), grid_lo_, grid_hi_);
   const std::size_t n = particles_.size();
@@ -211,11 +217,13 @@ void FluidSolver::prepare() {
   build_neighbours();
   if (porous()) {
     compute_porosity();
-    // Eq. (35)-(36): a lattice particle keeps the volume r0^d, so its mass is eps rho_f r0^d.
+    // Eq. (35)-(36): a lattice particle keeps the volume r0^d, so its mass is eps rho_f r0^d with
+    // eps the zone's porosity at its site (see operator_density).
+    update_medium_porosity();
     const double volume = settings_.particle_volume();
     for (std::size_t i = 0; i < particles_.size(); ++i)
       if (particles_.kind[i] == Kind::fluid)
-        particles_.mass[i] = particles_.porosity[i] * settings_.density * volume;
+        particles_.mass[i] = medium_porosity_[i] * settings_.density * volume;
   }
   compute_density();
   detect_free_surface();
@@ -238,12 +246,11 @@ void FluidSolver::compute_head() {
     piezo_head_[i] = particles_.pressure[i] / (s.density * g) + dot(up, particles_.position[i]) - s.head_datum;
   const Neighbourhood nb = neighbourhood();
   const auto &kind = particles_.kind;
-  const auto &porosity = particles_.porosity;
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] != Kind::fluid) continue;
     const auto density = [&](std::size_t j) {
-      return is_wall(kind[j]) ? porosity[i] * s.density : operator_density(j);
+      return operator_density(j);
     };
     const auto head = [&](std::size_t j) { return is_wall(kind[j]) ? piezo_head_[i] : piezo_head_[j]; };
     hydraulic_gradient_[i] = gradient_symmetric_volume(nb, i, density, head);
@@ -258,7 +265,7 @@ void FluidSolver::sort_by_cell() {
 
 Neighbourhood FluidSolver::neighbourhood() const {
   Neighbourhood nb{particles_, neighbours_, kernel_, settings_.box, eta2_};
-  if (porous()) nb.porosity = &particles_.porosity;
+  if (!medium_porosity_.empty()) nb.porosity = &medium_porosity_;
   return nb;
 }
 
@@ -293,10 +300,35 @@ void FluidSolver::compute_density() {
   }
 }
 
-// The density that turns a particle's mass into its volume in the SPH sums: the apparent density
-// eps rho_f of Eq. (35), so a particle's volume is Eq. (36), V = m / (eps rho_f).
+// The density that turns a particle's mass into its volume in the SPH sums, Eq. (35)-(36):
+// rho_hat = eps rho_f with eps the porosity of the medium the particle sits in (the zone's own
+// value at its lattice site, 1 in open water). On the lattice every particle then has the volume
+// r0^d on both sides of a porosity jump, so the sums stay consistent there; the kernel-smoothed
+// porosity of Eq. (32) would give the particles of the transition band volumes 0.8-1.1 r0^d and
+// still water would not stay still. A wall particle stands in for the medium next to it.
 double FluidSolver::operator_density(std::size_t j) const {
-  return particles_.porosity[j] * settings_.density;
+  return medium_porosity_.empty() ? settings_.density : medium_porosity_[j] * settings_.density;
+}
+
+// The porosity of the zone at the lattice site nearest to x (clamped into the box, so a wall
+// particle takes the site next to it); 1 outside every zone.
+double FluidSolver::site_porosity(const Vec3 &x) const {
+  if (site_porosity_.empty()) return 1.0;
+  std::size_t index = 0, stride = 1;
+  for (int a = 0; a < settings_.dimension; ++a) {
+    const int k = std::clamp(static_cast<int>(std::floor((x[a] - settings_.box.lo[a]) / settings_.spacing)),
+                             0, site_count_[a] - 1);
+    index += stride * static_cast<std::size_t>(k);
+    stride *= static_cast<std::size_t>(site_count_[a]);
+  }
+  return site_porosity_[index];
+}
+
+void FluidSolver::update_medium_porosity() {
+  if (site_porosity_.empty()) return;
+  medium_porosity_.resize(particles_.size());
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    medium_porosity_[i] = site_porosity(particles_.position[i]);
 }
 
 // Free surface: a particle whose kernel support is not filled by fluid and walls, i.e. whose
@@ -332,7 +364,6 @@ void FluidSolver::predict(double dt) {
   const auto &kind = particles_.kind;
   const auto &v = particles_.velocity;
   const auto &porosity = particles_.porosity;
-  const double rho = s.density;
   const bool no_slip = s.no_slip;
   const bool viscous = s.viscosity > 0.0;
   const bool porous_scene = porous();
@@ -348,7 +379,7 @@ void FluidSolver::predict(double dt) {
       // Eq. (21) applied to each velocity component with nu_E of Eq. (5); a no-slip wall
       // contributes its own velocity, a slip wall nothing.
       const auto density = [&](std::size_t j) {
-        return is_wall(kind[j]) ? porosity[i] * rho : operator_density(j);
+        return operator_density(j);
       };
       const auto value = [&](std::size_t j) {
         if (!is_wall(kind[j])) return v[j];
@@ -453,7 +484,7 @@ void FluidSolver::assemble_ppe(double dt) {
     const double row_volume = particles_.mass[i] / operator_density(i);
     // Eq. (26): divergence of the predicted Darcy velocity.
     const double div = divergence_volume(nb, i, [&](std::size_t j) {
-      return is_wall(kind[j]) ? rho_hat_i : operator_density(j);
+      return operator_density(j);
     }, [&](std::size_t j) {
       if (is_wall(kind[j]))
         return particles_.velocity[j] + (s.gravity - particles_.acceleration[j]) * (dt / beta_i);
@@ -474,7 +505,7 @@ void FluidSolver::assemble_ppe(double dt) {
       const auto j = neighbours_[k];
       const Vec3 rij = nb.r_ij(i, j);
       if (is_wall(kind[j])) {
-        const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / rho_hat_i) / beta_i;
+        const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) / beta_i;
         // Known wall term: c (p_w - p_i) with the hydrostatic extension.
         source -= c * rho * dot(s.gravity - particles_.acceleration[j], rij);
         continue;
@@ -516,7 +547,7 @@ void FluidSolver::correct(double dt) {
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) continue;
     const auto density = [&](std::size_t j) {
-      return is_wall(kind[j]) ? porosity[i] * rho : operator_density(j);
+      return operator_density(j);
     };
     const auto pressure = [&](std::size_t j) {
       if (!is_wall(kind[j])) return p[j];

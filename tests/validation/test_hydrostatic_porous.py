@@ -1,10 +1,8 @@
 """Still water over a porous layer (issue: Darcy-Brinkman): pressure hydrostatic and continuous
-across the layer's top, apparent density eps rho inside, no particle drifting out of the layer.
-Under --full: it fails today (the layer's top does not come to rest; see the case README)."""
+across the layer's top, apparent density eps rho inside, no particle drifting out of the layer."""
 import sys
 
 import numpy as np
-import pytest
 
 from conftest import ROOT, run_script
 
@@ -15,7 +13,6 @@ CASE = ROOT / "cases" / "hydrostatic_porous" / "in.hydrostatic_porous"
 G, EPS, LAYER, R0 = 981.0, 0.49, 8.0, 0.5
 
 
-@pytest.mark.full
 def test_porous_layer_stays_hydrostatic(isphdem, tmp_path):
     run_script(isphdem, CASE, tmp_path, variables={"out": "out"})
     steps = isph_output.list_steps(tmp_path / "out")

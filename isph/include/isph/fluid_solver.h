@@ -97,6 +97,8 @@ public:
 private:
   Neighbourhood neighbourhood() const;
   double operator_density(std::size_t j) const;
+  double site_porosity(const Vec3 &x) const;
+  void update_medium_porosity();
   void prepare();
   void compute_porosity();
   void sort_by_cell();
@@ -125,7 +127,10 @@ private:
 
   // Work arrays of one step.
   std::vector<Vec3> predicted_velocity_, shift_;
-  std::vector<double> beta_; // C_r/eps + dt (a + b |v|): the implicit momentum coefficient
+  std::vector<double> beta_;
+  std::vector<double> site_porosity_;   // zone porosity per lattice site (porous scenes)
+  int site_count_[3] = {1, 1, 1};
+  std::vector<double> medium_porosity_; // site porosity at each particle (porous scenes) // C_r/eps + dt (a + b |v|): the implicit momentum coefficient
   SolidPhase solids_;
   PointBins solid_bins_;
   bool prepared_ = false;

@@ -25,13 +25,13 @@ struct Neighbourhood {
   const CubicSplineKernel &kernel;
   const Box &box;
   double eta2; // eta^2 of Eq. (21), 1e-4 (h/2)^2 in the paper
-  // When set, a wall neighbour j of particle i counts with the apparent mass eps_i m_j: the wall
-  // stands in for the medium next to it, so that it fills i's kernel with the same apparent
-  // volume m/rho_hat = r0^d as a fluid neighbour would (in a porous zone as in open water).
+  // When set (porous scenes), a wall particle j counts with the apparent mass eps_j m_j, eps_j the
+  // porosity of the medium next to it: the wall stands in for that medium, so it fills a kernel
+  // as water in that medium would.
   const std::vector<double> *porosity = nullptr;
 
-  double mass(std::size_t i, std::size_t j) const {
-    if (porosity && particles.kind[j] != Kind::fluid) return particles.mass[j] * (*porosity)[i];
+  double mass(std::size_t /*i*/, std::size_t j) const {
+    if (porosity && particles.kind[j] != Kind::fluid) return particles.mass[j] * (*porosity)[j];
     return particles.mass[j];
   }
 
