@@ -734,9 +734,10 @@ double FluidSolver::probe_pressure(const Vec3 &point) const {
   return weight > 0.0 ? sum / weight : 0.0;
 }
 
-// Volume: a particle with a complete kernel support (neither itself nor any neighbour on the free
-// surface) counts m / <rho_hat>, so compression and expansion of the bulk show; the surface band,
-// where the summation density is cut by the missing air side, counts its nominal m / (eps rho_f).
+// Water volume: a particle with a complete kernel support (neither itself nor any neighbour on
+// the free surface) counts eps m / <rho_hat> (the water in its apparent volume m / <rho_hat>), so
+// compression and expansion of the bulk show; the surface band, where the summation density is
+// cut by the missing air side, counts its nominal m / rho_f.
 Diagnostics FluidSolver::diagnostics() const {
   if (diagnostics_step_ == steps_) return diagnostics_; // thermo asks for each field in turn
   Diagnostics d;
@@ -753,10 +754,10 @@ Diagnostics FluidSolver::diagnostics() const {
       for (auto k = neighbours_.begin(i); k < neighbours_.end(i) && complete; ++k)
         complete = !particles_.free_surface[neighbours_[k]];
     if (complete) {
-      d.volume += particles_.mass[i] / measured;
+      d.volume += particles_.mass[i] * eps / measured; // water volume: eps x apparent volume
       d.density_error = std::max(d.density_error, std::abs(measured / target - 1.0));
     } else {
-      d.volume += particles_.mass[i] / target;
+      d.volume += particles_.mass[i] / rho;
     }
     const Vec3 vf = particles_.velocity[i] / eps;
     const double v2 = norm2(vf);
