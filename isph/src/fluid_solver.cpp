@@ -65,6 +65,18 @@ FluidSolver::FluidSolver(FluidSettings settings)
     throw std::invalid_argument("isph: a 2-d fluid lies in the x-y plane; it has no z walls");
   pressure_solver_ = make_pressure_solver(s.ppe_solver);
   lattice_sum_ = lattice_kernel_sum(kernel_, s.spacing);
+  {
+    // Neighbours of a site of a full lattice (the reference of the free-surface count).
+    const int reach = static_cast<int>(std::ceil(s.support() / s.spacing));
+    const double re2 = s.support() * s.support() / (s.spacing * s.spacing);
+    lattice_neighbours_ = 0;
+    for (int a = -reach; a <= reach; ++a)
+      for (int b = -reach; b <= reach; ++b)
+        for (int c = (s.dimension == 3 ? -reach : 0); c <= (s.dimension == 3 ? reach : 0); ++c) {
+          const double d2 = double(a * a + b * b + c * c);
+          if (d2 > 0.0 && d2 < re2) ++lattice_neighbours_;
+        }
+  }
   eta2_ = 1e-4 * (0.5 * s.h()) * (0.5 * s.h()); // Eq. (21): eta^2 = 0.0001 (h/2)^2
   // The cell grid covers the box and its wall layers on bounded axes, with one layer to spare.
   const double margin = (s.layers() + 1) * s.spacing;
@@ -337,14 +349,21 @@ void FluidSolver::update_medium_porosity() {
 // bulk value, while bulk particles of a flow stay within a few per cent: 0.95 marks the top one or
 // two rows and no interior particle. Isolated splash particles are surface particles too, so
 // they never enter the PPE with an empty row.
+//
+// A particle with fewer than a quarter of a full lattice's neighbours is a free-surface particle
+// too, whatever its density: in a porous zone a single particle of water that came in from open
+// water (mass rho r0^d against eps rho r0^d there) reaches the zone's apparent density with its
+// own mass and one neighbour, and would otherwise enter the PPE as a two-particle closed volume.
 void FluidSolver::detect_free_surface() {
   const std::size_t n = particles_.size();
   const double ratio = settings_.free_surface_ratio;
+  const std::uint32_t fewest = static_cast<std::uint32_t>(lattice_neighbours_ / 4);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
+    if (particles_.kind[i] != Kind::fluid) { particles_.free_surface[i] = 0; continue; }
     const double target = particles_.porosity[i] * settings_.density;
-    particles_.free_surface[i] =
-        particles_.kind[i] == Kind::fluid && particles_.apparent_density[i] < ratio * target;
+    particles_.free_surface[i] = particles_.apparent_density[i] < ratio * target ||
+                                 neighbours_.end(i) - neighbours_.begin(i) < fewest;
   }
 }
 
