@@ -5,7 +5,7 @@ import numpy as np
 def read_thermo(path, block=-1):
     """Columns of one thermo block (default: the last run) as {name: array}."""
     blocks, header, rows = [], None, []
-    for line in open(path):
+    for line in open(path, errors="replace"):  # LIGGGHTS error tips may not be UTF-8
         words = line.split()
         if words[:1] == ["Step"]:
             header, rows = words, []

@@ -33,7 +33,7 @@ def test_multisphere_refused_on_two_ranks(isphdem, tmp_path):
     text = proc.stdout + proc.stderr
     log = tmp_path / "log.run"
     if log.exists():
-        text += log.read_text()
+        text += log.read_text(errors="replace")  # LIGGGHTS tip of the day: not always UTF-8
     assert "multisphere refused on more than one MPI rank" in text
     assert REFUSAL in text
 

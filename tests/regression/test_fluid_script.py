@@ -47,7 +47,7 @@ def test_bad_input_is_refused_with_a_clear_message(isphdem, tmp_path, fix_args, 
 
 def thermo_lines(log):
     lines, inside = [], False
-    for line in open(log):
+    for line in open(log, errors="replace"):
         if line.split()[:1] == ["Step"]:
             inside = True
         elif line.startswith("Loop time"):
@@ -77,7 +77,7 @@ def test_progress_globals_report_rate_and_time_left(isphdem, tmp_path):
                       "thermo_style custom step f_water[9] f_water[10]\nthermo 10\nrun 40\n")
     run_script(isphdem, script, tmp_path)
     rows = []
-    for line in open(tmp_path / "log.run"):
+    for line in open(tmp_path / "log.run", errors="replace"):
         words = line.split()
         if len(words) == 3 and words[0].isdigit():
             rows.append([float(w) for w in words])
