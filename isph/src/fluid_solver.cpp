@@ -90,22 +90,36 @@ FluidSolver::FluidSolver(FluidSettings settings)
   }
 }
 
-std::size_t FluidSolver::fill(const std::function<bool(const Vec3 &)> &inside) {
+// Calls visit(site index, position) for every lattice site lo + (k + 1/2) r0 of the box; in 2-d
+// the sites lie in the plane z = the box's mid-height. Site indices run x fastest.
+template <class Visit> void FluidSolver::for_each_site(Visit &&visit) const {
   const auto &s = settings_;
   const int dims = s.dimension;
   int n[3] = {1, 1, 1};
   for (int a = 0; a < dims; ++a) n[a] = static_cast<int>(std::lround(s.box.length(a) / s.spacing));
-  const double mass = s.density * s.particle_volume();
-  std::size_t added = 0;
+  std::size_t index = 0;
   for (int k = 0; k < n[2]; ++k)
     for (int j = 0; j < n[1]; ++j)
-      for (int i = 0; i < n[0]; ++i) {
-        Vec3 r(s.box.lo.x + (i + 0.5) * s.spacing, s.box.lo.y + (j + 0.5) * s.spacing,
-               dims == 3 ? s.box.lo.z + (k + 0.5) * s.spacing : grid_lo_.z);
-        if (!inside(r)) continue;
-        particles_.add(next_id_++, Kind::fluid, r, mass);
-        ++added;
-      }
+      for (int i = 0; i < n[0]; ++i, ++index)
+        visit(index, Vec3(s.box.lo.x + (i + 0.5) * s.spacing, s.box.lo.y + (j + 0.5) * s.spacing,
+                          dims == 3 ? s.box.lo.z + (k + 0.5) * s.spacing : grid_lo_.z));
+}
+
+std::size_t FluidSolver::site_total() const {
+  std::size_t total = 1;
+  for (int a = 0; a < settings_.dimension; ++a)
+    total *= static_cast<std::size_t>(std::lround(settings_.box.length(a) / settings_.spacing));
+  return total;
+}
+
+std::size_t FluidSolver::fill(const std::function<bool(const Vec3 &)> &inside) {
+  const double mass = settings_.density * settings_.particle_volume();
+  std::size_t added = 0;
+  for_each_site([&](std::size_t, const Vec3 &r) {
+    if (!inside(r)) return;
+    particles_.add(next_id_++, Kind::fluid, r, mass);
+    ++added;
+  });
   return added;
 }
 
@@ -142,22 +156,22 @@ std::size_t FluidSolver::build_walls() {
 
 std::size_t FluidSolver::add_solid(const std::function<bool(const Vec3 &)> &solid) {
   std::size_t added = 0;
+  // Fluid already inside the obstacle becomes wall; the obstacle's empty sites get wall particles.
+  std::vector<std::uint8_t> occupied(site_total(), 0);
   for (std::size_t i = 0; i < particles_.size(); ++i) {
-    if (particles_.kind[i] == Kind::fluid && solid(particles_.position[i])) {
+    if (particles_.kind[i] != Kind::fluid) continue;
+    occupied[site_of(particles_.position[i])] = 1;
+    if (solid(particles_.position[i])) {
       particles_.kind[i] = Kind::wall;
       ++added;
     }
   }
-  // Lattice sites of the box not yet taken (fluid filled only part of it).
-  added += fill([&](const Vec3 &r) {
-    if (!solid(r)) return false;
-    for (std::size_t i = 0; i < particles_.size(); ++i)
-      if (norm2(particles_.position[i] - r) < 1e-12 * settings_.spacing * settings_.spacing)
-        return false;
-    return true;
+  const double mass = settings_.density * settings_.particle_volume();
+  for_each_site([&](std::size_t index, const Vec3 &r) {
+    if (occupied[index] || !solid(r)) return;
+    particles_.add(next_id_++, Kind::wall, r, mass);
+    ++added;
   });
-  for (std::size_t i = 0; i < particles_.size(); ++i)
-    if (solid(particles_.position[i])) particles_.kind[i] = Kind::wall;
   return added;
 }
 
@@ -167,26 +181,16 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
     throw std::invalid_argument("isph: porous zone porosity must be in (0, 1)");
   if (!(d50 > 0.0)) throw std::invalid_argument("isph: porous zone d50 must be > 0");
   if (prepared_) throw std::logic_error("isph: porous zones must be added before the first step");
-  const auto &s = settings_;
-  const int dims = s.dimension;
-  int n[3] = {1, 1, 1};
-  for (int a = 0; a < dims; ++a) n[a] = static_cast<int>(std::lround(s.box.length(a) / s.spacing));
-  const double volume = (1.0 - porosity) * s.particle_volume();
-  if (site_porosity_.empty()) {
-    for (int a = 0; a < 3; ++a) site_count_[a] = n[a];
-    site_porosity_.assign(static_cast<std::size_t>(n[0]) * n[1] * n[2], 1.0);
-  }
+  const double volume = (1.0 - porosity) * settings_.particle_volume();
+  if (site_porosity_.empty()) site_porosity_.assign(site_total(), 1.0);
   std::size_t added = 0;
-  for (int k = 0; k < n[2]; ++k)
-    for (int j = 0; j < n[1]; ++j)
-      for (int i = 0; i < n[0]; ++i) {
-        Vec3 r(s.box.lo.x + (i + 0.5) * s.spacing, s.box.lo.y + (j + 0.5) * s.spacing,
-               dims == 3 ? s.box.lo.z + (k + 0.5) * s.spacing : grid_lo_.z);
-        if (!inside(r)) continue;
-        solids_.add(r, volume, d50);
-        site_porosity_[(static_cast<std::size_t>(k) * n[1] + j) * n[0] + i] = porosity;
-        ++added;
-      }
+  for_each_site([&](std::size_t index, const Vec3 &r) {
+    if (!inside(r)) return;
+    solids_.add(r, volume, d50);
+    site_porosity_[index] = porosity;
+    ++added;
+  });
+  solids_moved_ = true;
   return added;
 }
 
@@ -325,15 +329,20 @@ double FluidSolver::operator_density(std::size_t j) const {
 // The porosity of the zone at the lattice site nearest to x (clamped into the box, so a wall
 // particle takes the site next to it); 1 outside every zone.
 double FluidSolver::site_porosity(const Vec3 &x) const {
-  if (site_porosity_.empty()) return 1.0;
+  return site_porosity_.empty() ? 1.0 : site_porosity_[site_of(x)];
+}
+
+// Index of the lattice site nearest to x, clamped into the box (x fastest, as for_each_site).
+std::size_t FluidSolver::site_of(const Vec3 &x) const {
   std::size_t index = 0, stride = 1;
   for (int a = 0; a < settings_.dimension; ++a) {
-    const int k = std::clamp(static_cast<int>(std::floor((x[a] - settings_.box.lo[a]) / settings_.spacing)),
-                             0, site_count_[a] - 1);
+    const int count = static_cast<int>(std::lround(settings_.box.length(a) / settings_.spacing));
+    const int k = std::clamp(
+        static_cast<int>(std::floor((x[a] - settings_.box.lo[a]) / settings_.spacing)), 0, count - 1);
     index += stride * static_cast<std::size_t>(k);
-    stride *= static_cast<std::size_t>(site_count_[a]);
+    stride *= static_cast<std::size_t>(count);
   }
-  return site_porosity_[index];
+  return index;
 }
 
 void FluidSolver::update_medium_porosity() {

@@ -19,29 +19,36 @@ MappedMatrix map(const CsrMatrix &A) {
                       A.column.data(), A.value.data());
 }
 
+// Runs an Eigen iterative solver on A x = b from the x given and reports as SolveReport.
+template <class Solver, class Matrix>
+SolveReport solve_with(Solver &cg, const Matrix &M, const CsrMatrix &A, const std::vector<double> &b,
+                       std::vector<double> &x, const SolverControl &control) {
+  SolveReport report;
+  cg.setTolerance(control.tolerance);
+  cg.setMaxIterations(control.max_iterations);
+  cg.compute(M);
+  if (cg.info() != Eigen::Success) throw std::runtime_error("isph PPE: preconditioner setup failed");
+  Eigen::Map<const Eigen::VectorXd> rhs(b.data(), A.rows);
+  Eigen::Map<Eigen::VectorXd> guess(x.data(), A.rows);
+  Eigen::VectorXd result = cg.solveWithGuess(rhs, guess);
+  guess = result;
+  report.iterations = static_cast<int>(cg.iterations());
+  report.residual = cg.error();
+  report.converged = cg.info() == Eigen::Success;
+  return report;
+}
+
 class EigenJacobiCg final : public PressureSolver {
 public:
   std::string name() const override { return "eigen-cg"; }
   SolveReport solve(const CsrMatrix &A, const std::vector<double> &b, std::vector<double> &x,
                     const SolverControl &control) override {
-    SolveReport report;
-    if (A.rows == 0) { report.converged = true; return report; }
-    const MappedMatrix M = map(A);
-    // Lower|Upper: the full matrix is stored, so the product runs row-parallel (OpenMP).
-    // The solver keeps a Ref to the mapped matrix: no copy.
+    if (A.rows == 0) return SolveReport{0, 0.0, true};
+    // Lower|Upper: the full matrix is stored, so the product runs row-parallel (OpenMP); the
+    // solver keeps a Ref to the mapped matrix: no copy.
     Eigen::ConjugateGradient<RowMatrix, Eigen::Lower | Eigen::Upper,
                              Eigen::DiagonalPreconditioner<double>> cg;
-    cg.setTolerance(control.tolerance);
-    cg.setMaxIterations(control.max_iterations);
-    cg.compute(M);
-    Eigen::Map<const Eigen::VectorXd> rhs(b.data(), A.rows);
-    Eigen::Map<Eigen::VectorXd> guess(x.data(), A.rows);
-    Eigen::VectorXd result = cg.solveWithGuess(rhs, guess);
-    guess = result;
-    report.iterations = static_cast<int>(cg.iterations());
-    report.residual = cg.error();
-    report.converged = cg.info() == Eigen::Success;
-    return report;
+    return solve_with(cg, map(A), A, b, x, control);
   }
 };
 
@@ -50,23 +57,11 @@ public:
   std::string name() const override { return "eigen-ic"; }
   SolveReport solve(const CsrMatrix &A, const std::vector<double> &b, std::vector<double> &x,
                     const SolverControl &control) override {
-    SolveReport report;
-    if (A.rows == 0) { report.converged = true; return report; }
+    if (A.rows == 0) return SolveReport{0, 0.0, true};
     Eigen::SparseMatrix<double> M = map(A); // column-major copy for the factorisation
     Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
                              Eigen::IncompleteCholesky<double>> cg;
-    cg.setTolerance(control.tolerance);
-    cg.setMaxIterations(control.max_iterations);
-    cg.compute(M);
-    if (cg.info() != Eigen::Success) throw std::runtime_error("isph PPE: incomplete Cholesky failed");
-    Eigen::Map<const Eigen::VectorXd> rhs(b.data(), A.rows);
-    Eigen::Map<Eigen::VectorXd> guess(x.data(), A.rows);
-    Eigen::VectorXd result = cg.solveWithGuess(rhs, guess);
-    guess = result;
-    report.iterations = static_cast<int>(cg.iterations());
-    report.residual = cg.error();
-    report.converged = cg.info() == Eigen::Success;
-    return report;
+    return solve_with(cg, M, A, b, x, control);
   }
 };
 

@@ -98,6 +98,9 @@ private:
   Neighbourhood neighbourhood() const;
   double operator_density(std::size_t j) const;
   double site_porosity(const Vec3 &x) const;
+  template <class Visit> void for_each_site(Visit &&visit) const;
+  std::size_t site_total() const;
+  std::size_t site_of(const Vec3 &x) const;
   void update_medium_porosity();
   void prepare();
   void compute_porosity();
@@ -130,10 +133,10 @@ private:
   std::vector<Vec3> predicted_velocity_, shift_;
   std::vector<double> beta_;
   std::vector<double> site_porosity_;   // zone porosity per lattice site (porous scenes)
-  int site_count_[3] = {1, 1, 1};
   std::vector<double> medium_porosity_; // site porosity at each particle (porous scenes) // C_r/eps + dt (a + b |v|): the implicit momentum coefficient
   SolidPhase solids_;
   PointBins solid_bins_;
+  bool solids_moved_ = false; // solid_bins_ must be rebuilt
   bool prepared_ = false;
   std::vector<double> piezo_head_;
   std::vector<Vec3> hydraulic_gradient_;
