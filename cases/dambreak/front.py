@@ -12,9 +12,10 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
 import isph_output  # noqa: E402
+from validation_data import validation_file  # noqa: E402
 
 G = 9.81
-DATA = ROOT.parent / "shared" / "validation" / "martin_moyce1952_surge_front.csv"
+DATA = validation_file("martin_moyce1952_surge_front.csv")
 
 
 def measured():

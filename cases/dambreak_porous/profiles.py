@@ -12,8 +12,9 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
 import isph_output  # noqa: E402
+from validation_data import validation_file  # noqa: E402
 
-DATA = ROOT.parent / "shared" / "validation" / "liu1999_porous_dambreak_h024_profiles.csv"
+DATA = validation_file("liu1999_porous_dambreak_h024_profiles.csv")
 CM = 100.0  # the case runs in cgs; the data are in m
 
 

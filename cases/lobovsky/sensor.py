@@ -11,8 +11,9 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
 from thermo import read_thermo  # noqa: E402
+from validation_data import validation_file  # noqa: E402
 
-DATA = ROOT.parent / "shared" / "validation" / "lobovsky2014_sensor2_percentiles.csv"
+DATA = validation_file("lobovsky2014_sensor2_percentiles.csv")
 WINDOW = (2.0, 3.2)  # t* window of the first impact
 
 
