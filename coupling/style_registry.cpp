@@ -8,6 +8,8 @@
 #include "style_registry.h"
 
 #include "fix_isph_fluid.h"
+#include "fix_isph_porous.h"
+#include "fix_isph_wall.h"
 
 #include "comm.h"
 #include "error.h"
@@ -62,7 +64,9 @@ bool has_fix_style(LAMMPS_NS::LAMMPS *lmp, const std::string &name) {
 
 void register_styles(LAMMPS_NS::LAMMPS *lmp) {
   // style name <-> file <-> class, one line each.
-  register_fix_style(lmp, "isph/fluid", &create<FixIsphFluid>); // styles/fix_isph_fluid.{h,cpp}
+  register_fix_style(lmp, "isph/fluid", &create<FixIsphFluid>);   // styles/fix_isph_fluid.{h,cpp}
+  register_fix_style(lmp, "isph/porous", &create<FixIsphPorous>); // styles/fix_isph_porous.{h,cpp}
+  register_fix_style(lmp, "isph/wall", &create<FixIsphWall>);     // styles/fix_isph_wall.{h,cpp}
 
   register_fix_style(lmp, "multisphere", &create_serial_multisphere<LAMMPS_NS::FixMultisphere>);
   register_fix_style(lmp, "multisphere/nointegration",

@@ -9,6 +9,7 @@
 #include "region.h"
 #include "update.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -67,6 +68,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"free_surface", "ratio", "0.95", "density ratio below which p = 0 (free surface)"},
       {"pressure_gradient", "corrected|symmetric|difference", "corrected",
        "pressure gradient of the corrector (symmetric is the paper's Eq. (29))"},
+      {"gradient_correction", "all|surface", "all",
+       "where the corrected pressure gradient applies: every particle, or the free-surface band only"},
       {"shifting", "A", "2", "particle shifting coefficient (Skillen et al. 2013); 0: off"},
       {"ppe_solver", "isph-cg|eigen-cg|eigen-ic|hypre-amg", "isph-cg", "linear solver of the PPE"},
       {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
@@ -219,6 +222,12 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       }
       if (!known) fail("keyword 'ppe_solver' expects one of" + valid + ", got '" + s.ppe_solver + "'");
     }
+    else if (key == "gradient_correction") {
+      const std::string w = word(k++, "gradient_correction");
+      if (w == "all") s.correct_everywhere = true;
+      else if (w == "surface") s.correct_everywhere = false;
+      else fail("keyword 'gradient_correction' expects all or surface, got '" + w + "'");
+    }
     else if (key == "shifting") {
       s.shifting = number(k++, "shifting");
       if (s.shifting < 0.0) fail("keyword 'shifting' expects A >= 0");
@@ -305,8 +314,27 @@ void FixIsphFluid::init() {
                           "every rank computes the whole fluid");
 }
 
+void FixIsphFluid::add_coupler(FluidCoupler *coupler) {
+  for (auto *c : couplers_)
+    if (c == coupler) return;
+  couplers_.push_back(coupler);
+}
+
+void FixIsphFluid::remove_coupler(FluidCoupler *coupler) {
+  couplers_.erase(std::remove(couplers_.begin(), couplers_.end(), coupler), couplers_.end());
+}
+
 void FixIsphFluid::setup(int) {
   if (!reported_) {
+    // The couplers' atoms (grains, caisson walls) must be in the solver before it is prepared:
+    // they make the porosity and the water's masses.
+    std::string failure;
+    try {
+      for (auto *c : couplers_) c->before_fluid_step(*solver_);
+    } catch (const std::exception &e) {
+      failure = std::string("fix isph/fluid: coupling: ") + e.what();
+    }
+    if (!failure.empty()) error->all(FLERR, failure.c_str());
     report_settings();
     solver_->update_neighbours_and_density();
     write_output();
@@ -341,6 +369,8 @@ void FixIsphFluid::report_settings() {
       << (s.pressure_gradient == isph::GradientForm::corrected
               ? "corrected"
               : (s.pressure_gradient == isph::GradientForm::symmetric ? "symmetric" : "difference"))
+      << (s.pressure_gradient == isph::GradientForm::corrected
+              ? (s.correct_everywhere ? " (everywhere)" : " (surface band)") : "")
       << "\n"
       << "  PPE " << s.ppe_solver << ", tol " << s.ppe.tolerance << ", maxiter "
       << s.ppe.max_iterations << "\n"
@@ -411,7 +441,9 @@ void FixIsphFluid::end_of_step() {
   const auto t0 = std::chrono::steady_clock::now();
   std::string failure;
   try {
+    for (auto *c : couplers_) c->before_fluid_step(*solver_);
     solver_->step(every_ * update->dt);
+    for (auto *c : couplers_) c->after_fluid_step(*solver_, every_ * update->dt);
   } catch (const std::exception &e) {
     failure = std::string("fix isph/fluid: ") + e.what();
   }

@@ -8,6 +8,7 @@
 #pragma once
 
 #include "fix.h"
+#include "fluid_coupler.h"
 
 #include <chrono>
 #include <memory>
@@ -36,6 +37,9 @@ public:
   double compute_vector(int n) override;
 
   isph::FluidSolver &solver() { return *solver_; }
+  // Couplers (isph/porous, isph/wall) register in their init() and leave in their destructor.
+  void add_coupler(FluidCoupler *coupler);
+  void remove_coupler(FluidCoupler *coupler);
   int every() const { return every_; }
 
   // One row per keyword: name, value form, default, meaning (used for parsing errors and docs).
@@ -55,6 +59,7 @@ private:
   std::pair<double, double> progress();
 
   std::unique_ptr<isph::FluidSolver> solver_;
+  std::vector<FluidCoupler *> couplers_;
   std::unique_ptr<isph::OutputWriter> output_;
   int every_ = 1;
   int output_every_ = 0;      // in fluid steps; 0: no output

@@ -181,6 +181,7 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
     throw std::invalid_argument("isph: porous zone porosity must be in (0, 1)");
   if (!(d50 > 0.0)) throw std::invalid_argument("isph: porous zone d50 must be > 0");
   if (prepared_) throw std::logic_error("isph: porous zones must be added before the first step");
+  if (!grains_.empty()) throw std::logic_error("isph: porous zones must be added before the grains");
   const double volume = (1.0 - porosity) * settings_.particle_volume();
   if (site_porosity_.empty()) site_porosity_.assign(site_total(), 1.0);
   std::size_t added = 0;
@@ -190,28 +191,127 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
     site_porosity_[index] = porosity;
     ++added;
   });
+  zone_points_ = solids_.size();
   solids_moved_ = true;
   return added;
 }
 
+void FluidSolver::set_grains(SolidPhase grains, const GrainOptions &options) {
+  const std::size_t n = grains.size();
+  if (grains.volume.size() != n || grains.diameter.size() != n || grains.velocity.size() != n)
+    throw std::invalid_argument("isph: grains: positions, volumes, diameters and velocities differ in count");
+  for (std::size_t k = 0; k < n; ++k)
+    if (!(grains.volume[k] > 0.0 && grains.diameter[k] > 0.0))
+      throw std::invalid_argument("isph: grains: every grain needs a volume and a diameter > 0");
+  if (!(options.porosity_floor >= 0.0 && options.porosity_floor < 1.0))
+    throw std::invalid_argument("isph: grains: porosity floor must be in [0, 1)");
+  grains_ = std::move(grains);
+  grain_options_ = options;
+  solids_.position.resize(zone_points_);
+  solids_.volume.resize(zone_points_);
+  solids_.diameter.resize(zone_points_);
+  solids_.velocity.resize(zone_points_);
+  for (std::size_t k = 0; k < n; ++k) {
+    solids_.add(grains_.position[k], grains_.volume[k], grains_.diameter[k]);
+    solids_.velocity.back() = grains_.velocity[k];
+  }
+  solids_moved_ = true;
+}
+
+std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, std::size_t *removed) {
+  if (prepared_) throw std::logic_error("isph: moving walls must be added before the first step");
+  // Water closer than r0/2 to a wall particle would sit inside the body: remove it.
+  const double reach = 0.5 * settings_.spacing;
+  PointBins bins;
+  bins.build(positions, settings_.box, reach, grid_lo_, grid_hi_);
+  std::vector<std::uint32_t> keep;
+  keep.reserve(particles_.size());
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    bool inside = false;
+    if (particles_.kind[i] == Kind::fluid)
+      bins.for_each_near(particles_.position[i], [&](std::uint32_t, const Vec3 &) { inside = true; });
+    if (!inside) keep.push_back(static_cast<std::uint32_t>(i));
+  }
+  if (removed) *removed = particles_.size() - keep.size();
+  particles_.reorder(keep);
+  particles_.resize(keep.size());
+  WallBlock block;
+  block.first_id = next_id_;
+  const double mass = settings_.density * settings_.particle_volume();
+  for (const Vec3 &r : positions) particles_.add(next_id_++, Kind::moving_wall, settings_.box.wrap(r), mass);
+  block.force.assign(positions.size(), Vec3());
+  wall_blocks_.push_back(std::move(block));
+  locate_moving_walls();
+  return wall_blocks_.size() - 1;
+}
+
+// Each block's members are the particles with ids first_id, first_id + 1, ...: find where the
+// cell sort put them.
+void FluidSolver::locate_moving_walls() {
+  if (wall_blocks_.empty()) return;
+  for (auto &block : wall_blocks_) block.index.assign(block.force.size(), 0);
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    if (particles_.kind[i] != Kind::moving_wall) continue;
+    for (auto &block : wall_blocks_) {
+      const std::int64_t k = particles_.id[i] - block.first_id;
+      if (k >= 0 && k < static_cast<std::int64_t>(block.index.size())) {
+        block.index[static_cast<std::size_t>(k)] = i;
+        break;
+      }
+    }
+  }
+}
+
+void FluidSolver::move_walls(std::size_t b, const std::vector<Vec3> &positions,
+                             const std::vector<Vec3> &velocities, const std::vector<Vec3> &accelerations) {
+  if (b >= wall_blocks_.size()) throw std::invalid_argument("isph: no such moving-wall block");
+  auto &block = wall_blocks_[b];
+  const std::size_t n = block.index.size();
+  if (positions.size() != n || velocities.size() != n || accelerations.size() != n)
+    throw std::invalid_argument("isph: moving walls: the block has " + std::to_string(n) +
+                                " particles, the update a different count");
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = block.index[k];
+    particles_.position[i] = settings_.box.wrap(positions[k]);
+    particles_.velocity[i] = velocities[k];
+    particles_.acceleration[i] = accelerations[k];
+    if (settings_.dimension == 2) particles_.position[i].z = grid_lo_.z;
+  }
+}
+
 // Eq. (32): <eps_f>_i = 1 - sum_{solids k} V_sk W_ik / (1 - sum_{walls j} m_j/rho_f W_ij), with
 // the grain diameter seen by i as the V_s W-weighted mean of the solids' diameters. Skipped in
-// scenes without solids (porosity stays 1). Floored at porosity_min.
+// scenes without solids (porosity stays 1). Floored at porosity_min (and at the grains' floor).
+// With grains, the solids' V_s W-weighted mean velocity is v_s in the relative velocity of
+// Eq. (9), and a wall particle takes the kernel average of its water neighbours' porosity: it
+// stands in for the medium next to it (see Neighbourhood::mass).
 void FluidSolver::compute_porosity() {
   if (solids_.empty()) return;
-  update_medium_porosity();
   const auto &s = settings_;
-  solid_bins_.build(solids_.position, s.box, s.support(), grid_lo_, grid_hi_);
+  if (solids_moved_ || has_grains()) {
+    solid_bins_.build(solids_.position, s.box, s.support(), grid_lo_, grid_hi_);
+    solids_moved_ = false;
+  }
   const std::size_t n = particles_.size();
+  const bool grains = has_grains();
+  if (grains) {
+    solid_weight_.assign(n, 0.0);
+    solid_velocity_.assign(n, Vec3());
+  } else {
+    update_medium_porosity();
+  }
+  const double floor = std::max(s.porosity_min, grains ? grain_options_.porosity_floor : 0.0);
   const Neighbourhood nb = neighbourhood();
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     double solid = 0.0, diameter = 0.0;
+    Vec3 velocity;
     solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
       const double w = solids_.volume[k] * kernel_.value(norm(r));
       solid += w;
       diameter += w * solids_.diameter[k];
+      velocity += solids_.velocity[k] * w;
     });
     double wall = 0.0;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
@@ -220,9 +320,28 @@ void FluidSolver::compute_porosity() {
       wall += particles_.mass[j] / s.density * kernel_.value(norm(nb.r_ij(i, j)));
     }
     const double open = std::max(1.0 - wall, 1e-6);
-    particles_.porosity[i] = std::clamp(1.0 - solid / open, s.porosity_min, 1.0);
+    particles_.porosity[i] = std::clamp(1.0 - solid / open, floor, 1.0);
     particles_.grain_diameter[i] = solid > 0.0 ? diameter / solid : 0.0;
+    if (grains) {
+      solid_weight_[i] = solid;
+      solid_velocity_[i] = solid > 0.0 ? velocity / solid : Vec3();
+    }
   }
+  if (!grains) return;
+#pragma omp parallel for schedule(static)
+  for (std::size_t w = 0; w < n; ++w) {
+    if (!is_wall(particles_.kind[w])) continue;
+    double sum = 0.0, weight = 0.0;
+    for (auto k = neighbours_.begin(w); k < neighbours_.end(w); ++k) {
+      const auto j = neighbours_[k];
+      if (is_wall(particles_.kind[j])) continue;
+      const double W = kernel_.value(norm(nb.r_ij(w, j)));
+      sum += W * particles_.porosity[j];
+      weight += W;
+    }
+    particles_.porosity[w] = weight > 0.0 ? sum / weight : 1.0;
+  }
+  medium_porosity_ = particles_.porosity;
 }
 
 // Once, before the first step: neighbours, porosity and (for the water filled in at the start)
@@ -234,8 +353,8 @@ void FluidSolver::prepare() {
   if (porous()) {
     compute_porosity();
     // Eq. (35)-(36): a lattice particle keeps the volume r0^d, so its mass is eps rho_f r0^d with
-    // eps the zone's porosity at its site (see operator_density).
-    update_medium_porosity();
+    // eps the medium's porosity there: the zone's at its site (see operator_density) or, with
+    // grains, Eq. (32)'s.
     const double volume = settings_.particle_volume();
     for (std::size_t i = 0; i < particles_.size(); ++i)
       if (particles_.kind[i] == Kind::fluid)
@@ -302,17 +421,31 @@ void FluidSolver::update_neighbours_and_density() {
   detect_free_surface();
 }
 
-// Numerical apparent density <rho_hat_f>_i: the summation density (own mass included) divided
-// by its perfect-lattice value, so that a particle in an undisturbed lattice has exactly
-// eps rho_f. Eq. (31) compares it with eps rho_f.
+// Numerical apparent density <rho_hat_f>_i = eps_i rho_f C_i / C_lattice, with the volume
+// summation C_i = sum_j V_hat_j W_ij (own volume included), V_hat_j = m_j / rho_hat_j the
+// apparent volume of Eq. (36): the apparent density eps_i rho_f scaled by how much the apparent
+// volumes around i are compressed (C_i above its perfect-lattice value) or stretched. In open
+// water it is the summation density sum_j m_j W_ij / C_lattice; where the porosity varies it is
+// not the summation of the masses, which would smooth the porosity a second time (the masses
+// carry eps_j) and leave a spurious source in Eq. (31) across every porosity gradient, so that
+// still water over or around grains would not stay still. Eq. (31) compares it with eps rho_f.
 void FluidSolver::compute_density() {
   const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   const double inv_lattice = 1.0 / lattice_sum_;
+  const double rho = settings_.density;
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    particles_.apparent_density[i] =
-        particles_.kind[i] == Kind::fluid ? summation_density(nb, i) * inv_lattice : 0.0;
+    if (particles_.kind[i] != Kind::fluid) {
+      particles_.apparent_density[i] = 0.0;
+      continue;
+    }
+    double volume_sum = particles_.mass[i] / operator_density(i) * kernel_.value(0.0);
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      volume_sum += nb.mass(i, j) / operator_density(j) * kernel_.value(norm(nb.r_ij(i, j)));
+    }
+    particles_.apparent_density[i] = particles_.porosity[i] * rho * volume_sum * inv_lattice;
   }
 }
 
@@ -395,6 +528,8 @@ void FluidSolver::predict(double dt) {
   const bool no_slip = s.no_slip;
   const bool viscous = s.viscosity > 0.0;
   const bool porous_scene = porous();
+  const bool grains = has_grains();
+  if (grains) resistance_.assign(n, 0.0);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) {
@@ -416,7 +551,17 @@ void FluidSolver::predict(double dt) {
       acceleration += laplacian_volume<Vec3>(nb, i, density, value) *
                       effective_viscosity(s.viscosity, 0.0, eps);
     }
-    if (!porous_scene || eps >= 1.0) {
+    if (grains) {
+      // Eq. (9)-(12) on the relative Darcy velocity u = v_D - eps v_s, point-implicitly:
+      // beta_i v_D* = C_r/eps v_D^n + dt (g + nu_E lap v_D + K eps v_s), K from |u^n|.
+      const double c_r = inertial_coefficient(eps);
+      const Vec3 solid_darcy = solid_velocity_[i] * eps;
+      const double K = relative_resistance(s.alpha, s.beta, s.viscosity, eps,
+                                           particles_.grain_diameter[i], norm(v[i] - solid_darcy));
+      resistance_[i] = K;
+      beta_[i] = c_r / eps + dt * K;
+      predicted_velocity_[i] = (v[i] * (c_r / eps) + (acceleration + solid_darcy * K) * dt) / beta_[i];
+    } else if (!porous_scene || eps >= 1.0) {
       predicted_velocity_[i] = v[i] + acceleration * dt;
     } else {
       const double d50 = particles_.grain_diameter[i];
@@ -571,6 +716,23 @@ void FluidSolver::correct(double dt) {
   const auto &p = particles_.pressure;
   const double rho = s.density;
   std::vector<Vec3> &v = particles_.velocity;
+  // Wall pressures: the kernel average of the extension seen from the fluid neighbours.
+#pragma omp parallel for schedule(static)
+  for (std::size_t w = 0; w < n; ++w) {
+    if (!is_wall(kind[w])) continue;
+    double sum = 0.0, weight = 0.0;
+    for (auto k = neighbours_.begin(w); k < neighbours_.end(w); ++k) {
+      const auto j = neighbours_[k];
+      if (is_wall(kind[j])) continue;
+      const Vec3 r = nb.r_ij(j, w); // x_w - x_j
+      const double W = kernel_.value(norm(r));
+      sum += W * (p[j] + rho * dot(s.gravity - particles_.acceleration[w], r));
+      weight += W;
+    }
+    particles_.pressure[w] = weight > 0.0 ? sum / weight : 0.0;
+  }
+  const bool keep_gradient = has_grains();
+  if (keep_gradient) pressure_gradient_.assign(n, Vec3());
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) continue;
@@ -586,9 +748,16 @@ void FluidSolver::correct(double dt) {
     case GradientForm::symmetric: grad_p = gradient_symmetric_volume(nb, i, density, pressure); break;
     case GradientForm::difference: grad_p = gradient(nb, i, density, pressure); break;
     case GradientForm::corrected:
-      // Near the free surface (cut support) the corrected Eq. (19); in the bulk, and where the
-      // correction is ill-conditioned, the paper's momentum-conserving Eq. (29).
-      if (!(particles_.apparent_density[i] < s.correction_ratio * porosity[i] * rho &&
+      // The corrected Eq. (19) at every particle (correct_everywhere) or only in the surface
+      // band (cut support); elsewhere, and where the correction is ill-conditioned, the paper's
+      // momentum-conserving Eq. (29). Eq. (29) in the bulk carries the term 2 p_i sum_j V_j
+      // grad W_ij, a lattice stiffness proportional to the pressure: under the pressure at the
+      // bottom of a 10 cm, r0 = 0.5 cm 3-d tank it drives a checkerboard of vertical velocities
+      // in the layers on the bed that grows e-fold every ~0.015 s whatever dt, gamma or
+      // shifting (speeds 1e-3 -> 10 cm/s by 0.35 s); the corrected form has no such term and
+      // the same tank stays still (max speed decaying to 2e-3 cm/s after 1 s).
+      if (!((s.correct_everywhere ||
+             particles_.apparent_density[i] < s.correction_ratio * porosity[i] * rho) &&
             gradient_corrected(nb, i, density, pressure, 0.25, grad_p)))
         grad_p = gradient_symmetric_volume(nb, i, density, pressure);
       break;
@@ -596,8 +765,12 @@ void FluidSolver::correct(double dt) {
     // Eq. (24): dv_D = -eps dt / (C_r rho) grad p, with the implicit resistance: / (rho beta_i)
     v[i] = predicted_velocity_[i] - grad_p * (dt / (rho * beta_[i]));
     if (s.dimension == 2) v[i].z = 0.0;
+    if (keep_gradient) pressure_gradient_[i] = grad_p;
   }
   if (porous()) compute_head();
+  // Forces on grains and moving walls at the positions the step's operators used.
+  if (has_grains()) couple_grains();
+  if (!wall_blocks_.empty()) sum_wall_forces();
   // Eq. (30): r^{n+1} = r^n + v_D^{n+1} / eps dt
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] != Kind::fluid) continue;
@@ -619,22 +792,121 @@ void FluidSolver::correct(double dt) {
     }
     particles_.position[i] = r;
   }
-  // Wall pressures for output and wall forces: the kernel average of the extension seen from
-  // the fluid neighbours.
-#pragma omp parallel for schedule(static)
-  for (std::size_t w = 0; w < n; ++w) {
-    if (!is_wall(kind[w])) continue;
-    double sum = 0.0, weight = 0.0;
-    for (auto k = neighbours_.begin(w); k < neighbours_.end(w); ++k) {
-      const auto j = neighbours_[k];
-      if (is_wall(kind[j])) continue;
-      const Vec3 r = nb.r_ij(j, w); // x_w - x_j
-      const double W = kernel_.value(norm(r));
-      sum += W * (p[j] + rho * dot(s.gravity - particles_.acceleration[w], r));
-      weight += W;
+}
+
+// What the water does to the grains, with the kernel weights of the step (positions x^n):
+// - drag: pairwise (default), the resistance of Eq. (9) the water particle i felt,
+//   -m_i K_i u_i with u_i = v_D^{n+1} - eps_i v_s (the implicit force the step applied), goes
+//   with the opposite sign to the solids in its support in proportion to V_sk W_ik, so the
+//   exchange conserves momentum to round-off (the fixed zones keep their share). Paper: Eq.
+//   (43)-(44) at the grain, f_d = rho_f eps_s K u_s V_s / (1 - eps_s), with u_s = eps_s (v_f - v_s)
+//   from the kernel-averaged water velocity. Eq. (43) as printed omits rho_f eps_s: without
+//   them a uniform bed's drag is not the reaction of Eq. (9) (the fluid feels m_i K u_i, and
+//   m_i = rho_f eps_s V_hat_i), and Terzaghi's heave balance (1 - n)(rho_s/rho_f - 1) fails.
+// - buoyancy, Eq. (38): -grad p V_s, with grad p the kernel average of the corrector's
+//   gradient over the water around the grain, scaled by its wetness (the share of its kernel
+//   filled by water and walls) so that a grain sticking out of the water feels less.
+// - porosity Eq. (45), water velocity and hydraulic gradient Eq. (58): kernel averages
+//   sum_j V_j phi_j W / sum_j V_j W over the water particles near the grain.
+void FluidSolver::couple_grains() {
+  const auto &s = settings_;
+  const std::size_t G = grains_.size();
+  auto &c = grain_coupling_;
+  c.porosity.assign(G, 1.0);
+  c.drag.assign(G, Vec3());
+  c.buoyancy.assign(G, Vec3());
+  c.fluid_velocity.assign(G, Vec3());
+  c.hydraulic_gradient.assign(G, Vec3());
+  c.total_drag = c.total_buoyancy = c.reaction = Vec3();
+  std::vector<double> water(G, 0.0), wall(G, 0.0), eps(G, 0.0);
+  std::vector<Vec3> velocity(G), grad_p(G), head_gradient(G);
+  const bool pairwise = grain_options_.exchange == GrainExchange::pairwise;
+  const bool heads = hydraulic_gradient_.size() == particles_.size();
+  const std::size_t n = particles_.size();
+  const auto &kind = particles_.kind;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (kind[i] == Kind::fluid) {
+      const double eps_i = particles_.porosity[i];
+      const double volume = particles_.mass[i] / operator_density(i);
+      const Vec3 u = particles_.velocity[i] - solid_velocity_[i] * eps_i;
+      const Vec3 on_solids = u * (particles_.mass[i] * resistance_[i]); // water on solids
+      const double share = solid_weight_[i] > 0.0 ? 1.0 / solid_weight_[i] : 0.0;
+      double grain_weight = 0.0;
+      solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
+        if (k < zone_points_) return;
+        const std::size_t g = k - zone_points_;
+        const double W = kernel_.value(norm(r));
+        grain_weight += solids_.volume[k] * W;
+        if (pairwise) {
+          const Vec3 f = on_solids * (solids_.volume[k] * W * share);
+          c.drag[g] += f;
+          c.reaction -= f;
+        }
+        const double w = volume * W;
+        water[g] += w;
+        eps[g] += w * eps_i;
+        velocity[g] += particles_.velocity[i] * (w / eps_i);
+        grad_p[g] += pressure_gradient_[i] * w;
+        if (heads) head_gradient[g] += hydraulic_gradient_[i] * w;
+      });
+      if (!pairwise) c.reaction -= on_solids * (share * grain_weight);
+    } else if (neighbours_.end(i) > neighbours_.begin(i)) { // a wall next to water
+      const double volume = s.particle_volume();
+      solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
+        if (k >= zone_points_) wall[k - zone_points_] += volume * kernel_.value(norm(r));
+      });
     }
-    particles_.pressure[w] = weight > 0.0 ? sum / weight : 0.0;
   }
+  const double floor = grain_options_.porosity_floor;
+  for (std::size_t g = 0; g < G; ++g) {
+    if (!(water[g] > 0.0)) continue;
+    const double inv = 1.0 / water[g];
+    c.porosity[g] = std::max(floor, eps[g] * inv);
+    c.fluid_velocity[g] = velocity[g] * inv;
+    c.hydraulic_gradient[g] = head_gradient[g] * inv;
+    const double wetness = std::min(1.0, (water[g] + wall[g]) / lattice_sum_);
+    c.buoyancy[g] = grad_p[g] * (-inv * grains_.volume[g] * wetness);
+    if (!pairwise) {
+      const double e = c.porosity[g];
+      if (e < 1.0) {
+        const Vec3 u = (c.fluid_velocity[g] - grains_.velocity[g]) * e;
+        const double K = relative_resistance(s.alpha, s.beta, s.viscosity, e, grains_.diameter[g], norm(u));
+        c.drag[g] = u * (s.density * e * K * grains_.volume[g] / (1.0 - e) * wetness);
+      }
+    }
+    c.total_drag += c.drag[g];
+    c.total_buoyancy += c.buoyancy[g];
+  }
+}
+
+// The pressure force of the water on each moving wall particle j: the reaction of the wall
+// terms of Eq. (29) on the water, sum_i (m_i / rho_f) V_j (p_i + p_j^ext) grad_i W_ij with the
+// wall pressure p_j^ext of the Neumann extension (top of this file). Summed over a body it is the
+// SPH surface integral of -p n dA, Eq. (52); it needs no normals or areas. Divided by the lattice
+// moment M (lattice_gradient_moment), which makes it exact for hydrostatic pressure on a lattice
+// (without, a submerged box feels 1.8 % less than its displaced weight at h = 1.2 r0).
+void FluidSolver::sum_wall_forces() {
+  const auto &s = settings_;
+  const double inv_moment = 1.0 / lattice_gradient_moment(kernel_, s.spacing);
+  const Neighbourhood nb = neighbourhood();
+  const double rho = s.density;
+  std::vector<Vec3> force(particles_.size());
+  bool any = false;
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    if (particles_.kind[i] != Kind::fluid) continue;
+    const double p_i = particles_.pressure[i];
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      if (particles_.kind[j] != Kind::moving_wall) continue;
+      const Vec3 r = nb.r_ij(i, j);
+      const double p_j = p_i + rho * dot(s.gravity - particles_.acceleration[j], r);
+      const double volume_j = nb.mass(i, j) / operator_density(j);
+      force[j] += kernel_.gradient(r, norm(r)) * (particles_.mass[i] / rho * volume_j * (p_i + p_j) * inv_moment);
+      any = true;
+    }
+  }
+  for (auto &block : wall_blocks_)
+    for (std::size_t k = 0; k < block.index.size(); ++k) block.force[k] = any ? force[block.index[k]] : Vec3();
 }
 
 // Particle shifting after Skillen, Lind, Stansby & Rogers (2013): not in the paper; it keeps the
@@ -682,7 +954,10 @@ StepReport FluidSolver::step(double dt) {
   StepReport report;
   auto t0 = Clock::now();
   // 1. Neighbour search, with a cell sort now and then for memory locality.
-  if (settings_.sort_every > 0 && steps_ % settings_.sort_every == 0) sort_by_cell();
+  if (settings_.sort_every > 0 && steps_ % settings_.sort_every == 0) {
+    sort_by_cell();
+    locate_moving_walls();
+  }
   build_neighbours();
   times_.neighbours += seconds_since(t0);
   // 2. Porosity, Eq. (32), from the solids (fixed zones); skipped where the scene has none.

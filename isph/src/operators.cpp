@@ -5,16 +5,35 @@
 
 namespace isph {
 
-double lattice_kernel_sum(const CubicSplineKernel &kernel, double spacing) {
+namespace {
+
+// Calls visit(r) with the distance r of every lattice point k r0 (k integer, the origin
+// included) within reach of the kernel support; returns r0^d.
+template <class Visit>
+double for_each_lattice_distance(const CubicSplineKernel &kernel, double spacing, Visit &&visit) {
   const int reach = static_cast<int>(std::ceil(kernel.support() / spacing));
   const int dim = kernel.dimension();
-  const double volume = dim == 3 ? spacing * spacing * spacing : spacing * spacing;
-  double sum = 0.0;
   for (int a = -reach; a <= reach; ++a)
     for (int b = -reach; b <= reach; ++b)
       for (int c = (dim == 3 ? -reach : 0); c <= (dim == 3 ? reach : 0); ++c)
-        sum += kernel.value(spacing * std::sqrt(double(a * a + b * b + c * c)));
+        visit(spacing * std::sqrt(double(a * a + b * b + c * c)));
+  return dim == 3 ? spacing * spacing * spacing : spacing * spacing;
+}
+
+} // namespace
+
+double lattice_kernel_sum(const CubicSplineKernel &kernel, double spacing) {
+  double sum = 0.0;
+  const double volume = for_each_lattice_distance(kernel, spacing, [&](double r) { sum += kernel.value(r); });
   return sum * volume;
+}
+
+double lattice_gradient_moment(const CubicSplineKernel &kernel, double spacing) {
+  double sum = 0.0; // sum of r_ij . grad W_ij
+  const double volume = for_each_lattice_distance(kernel, spacing, [&](double r) {
+    if (r > 0.0) sum += kernel.gradient_factor(r) * r * r;
+  });
+  return sum * volume / kernel.dimension();
 }
 
 namespace {

@@ -9,7 +9,9 @@ from conftest import ROOT, run_script
 # Variables that shorten each case to a few steps; a case not listed here fails this test, so a
 # new case cannot be added without a smoke run.
 SHORT = {
+    "archimedes": {"t_end": 0.003},
     "dambreak": {"T_end": 0.02, "res": 20},
+    "settling": {"t_end": 0.003},
     "dambreak3d": {"n": 10, "steps": 2},
     "dambreak_porous": {"t_end": 0.002},
     "darcy_channel": {"cycles": 0.02},

@@ -36,6 +36,32 @@ struct Diagnostics {
   double density_error = 0.0;  // max |<rho_hat> / (eps rho_f) - 1| where the support is complete
 };
 
+// The unresolved coupling with moving grains (DEM spheres), Eq. (9)-(12) and (38)-(45).
+enum class GrainExchange {
+  // Default: the resistance each water particle feels, m_i K_i u_i (Eq. (9)), is handed to the
+  // grains in its kernel support in proportion to V_s W; the two sum to zero to round-off.
+  pairwise,
+  // The paper: each grain's drag from Eq. (43)-(45) with the fluid velocity and porosity
+  // interpolated at the grain, independent of the fluid side.
+  paper,
+};
+
+struct GrainOptions {
+  GrainExchange exchange = GrainExchange::pairwise;
+  double porosity_floor = 0.0; // lower bound of eps at water particles and at grains (paper: 0.493)
+};
+
+// What the water does to each grain in the last step (index = grain index of set_grains).
+struct GrainCoupling {
+  std::vector<double> porosity;        // eps_s, Eq. (45) (1 where no water reaches the grain)
+  std::vector<Vec3> drag;              // f_d, Eq. (43)-(44) or its pairwise form
+  std::vector<Vec3> buoyancy;          // -grad p V_s, Eq. (38)
+  std::vector<Vec3> fluid_velocity;    // intrinsic water velocity at the grain (kernel average)
+  std::vector<Vec3> hydraulic_gradient; // i_s, Eq. (58): kernel average of Eq. (57)
+  Vec3 total_drag, total_buoyancy;
+  Vec3 reaction;  // force of the grains on the water, -sum_i m_i K_i u_i (grain share)
+};
+
 // Time spent per stage (seconds, accumulated since construction).
 struct StageTimes {
   double neighbours = 0.0, density = 0.0, predictor = 0.0, assembly = 0.0, solve = 0.0,
@@ -66,6 +92,25 @@ public:
                               double d50);
   bool porous() const { return !solids_.empty(); }
   const SolidPhase &solids() const { return solids_; }
+
+  // --- Coupling with a DEM (called between steps by the coupling fixes) ---
+  // The grains of the unresolved coupling: positions, volumes V_s, diameters d_s and velocities
+  // v_s; replaces the previous set. Eq. (32) counts them with the fixed zones, Eq. (9)-(12) give
+  // the resistance, and after each step grain_coupling() holds the forces on them.
+  void set_grains(SolidPhase grains, const GrainOptions &options);
+  bool has_grains() const { return !grains_.empty(); }
+  const GrainCoupling &grain_coupling() const { return grain_coupling_; }
+
+  // Moving wall particles (resolved coupling, a caisson): adds `positions.size()` particles of
+  // kind moving_wall, removing water closer than r0/2 to any of them (reported in
+  // *removed). Returns the block's handle. Call before the first step.
+  std::size_t add_moving_walls(const std::vector<Vec3> &positions, std::size_t *removed = nullptr);
+  // Imposes the block's positions, velocities and accelerations for the next step.
+  void move_walls(std::size_t block, const std::vector<Vec3> &positions,
+                  const std::vector<Vec3> &velocities, const std::vector<Vec3> &accelerations);
+  // Pressure force of the water on each particle of the block in the last step: the reaction of
+  // the wall terms of the pressure gradient Eq. (29) on the water, the SPH form of Eq. (52).
+  const std::vector<Vec3> &wall_forces(std::size_t block) const { return wall_blocks_[block].force; }
 
   // Piezo head Eq. (56) and hydraulic gradient Eq. (57) of each particle, from the last step
   // (computed when the scene is porous or compute_head() is called).
@@ -113,6 +158,9 @@ private:
   void correct(double dt);
   void shift(double dt);
   Vec3 wall_pressure_gradient_extension(std::size_t wall) const;
+  void locate_moving_walls();
+  void couple_grains();
+  void sum_wall_forces();
 
   FluidSettings settings_;
   CubicSplineKernel kernel_;
@@ -134,8 +182,22 @@ private:
   std::vector<double> beta_;
   std::vector<double> site_porosity_;   // zone porosity per lattice site (porous scenes)
   std::vector<double> medium_porosity_; // site porosity at each particle (porous scenes) // C_r/eps + dt (a + b |v|): the implicit momentum coefficient
-  SolidPhase solids_;
+  SolidPhase solids_; // fixed zones' points, then the grains (rebuilt by set_grains)
+  std::size_t zone_points_ = 0; // solids_[0, zone_points_) are the fixed zones
   PointBins solid_bins_;
+  SolidPhase grains_;
+  GrainOptions grain_options_;
+  GrainCoupling grain_coupling_;
+  std::vector<double> resistance_;      // K_i of Eq. (9) used in the last step (grain scenes)
+  std::vector<double> solid_weight_;    // sum_k V_sk W_ik over all solids
+  std::vector<Vec3> solid_velocity_;    // v_s seen by water particle i: V_s W-weighted mean
+  std::vector<Vec3> pressure_gradient_; // <grad p>_i of the corrector (grain scenes)
+  struct WallBlock {
+    std::int64_t first_id = 0;
+    std::vector<std::size_t> index; // particle index of each block member (after sorting)
+    std::vector<Vec3> force;
+  };
+  std::vector<WallBlock> wall_blocks_;
   bool solids_moved_ = false; // solid_bins_ must be rebuilt
   bool prepared_ = false;
   std::vector<double> piezo_head_;

@@ -205,4 +205,10 @@ inline double summation_density(const Neighbourhood &nb, std::size_t i) {
 // the value summation_density / rho takes in the bulk of a perfect lattice (close to 1, not 1).
 double lattice_kernel_sum(const CubicSplineKernel &kernel, double spacing);
 
+// (1/d) sum_j r_ij . grad W_ij r0^d over the same lattice: the diagonal of the correction matrix
+// B = sum_j V_j grad W_ij (x) r_ij of a perfect lattice (B = M I; 1 for the exact kernel integral,
+// 0.98 for the cubic spline at h = 1.2 r0 in 3-d). Pair sums of the symmetric gradient on a
+// lattice are M times the integral they approximate.
+double lattice_gradient_moment(const CubicSplineKernel &kernel, double spacing);
+
 } // namespace isph

@@ -35,7 +35,9 @@ struct FluidSettings {
   // apparent density eps rho_f gets p = 0 (see FluidSolver::detect_free_surface).
   double free_surface_ratio = 0.95;
   GradientForm pressure_gradient = GradientForm::corrected;
-  // With the corrected form: particles whose density ratio is below this use the correction.
+  // With the corrected form: the correction at every particle (default), or only at those whose
+  // density ratio is below correction_ratio (the surface band; Eq. (29) in the bulk).
+  bool correct_everywhere = true;
   double correction_ratio = 0.99;
   // Particle shifting (Skillen et al. 2013): after the position update each particle moves by
   // -A h |v| dt grad C down the gradient of the particle concentration C = sum_j V_j W_ij,

@@ -1,0 +1,200 @@
+#include "fix_isph_porous.h"
+
+#include "atom_exchange.h"
+#include "fix_isph_fluid.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "memory.h"
+#include "modify.h"
+#include "neighbor.h"
+
+#include <cmath>
+#include <cstring>
+#include <string>
+
+using namespace LAMMPS_NS;
+
+namespace isphdem {
+
+namespace {
+
+// Thermo outputs f_ID[1..8].
+enum Global {
+  g_drag_x = 1, g_drag_y, g_drag_z,       // sum of the drag on the group
+  g_buoyancy_x, g_buoyancy_y, g_buoyancy_z, // sum of the buoyancy on the group
+  g_imbalance,          // |drag on grains + reaction on water|, in force units
+  g_imbalance_relative, // the same over |drag on grains| (0 when there is no drag)
+  g_count = g_imbalance_relative
+};
+
+constexpr double pi = 3.14159265358979323846;
+
+} // namespace
+
+const std::vector<FixIsphPorous::KeywordDoc> &FixIsphPorous::keyword_table() {
+  static const std::vector<KeywordDoc> table = {
+      {"fluid", "fix-ID", "the only isph/fluid", "the fix isph/fluid to couple with"},
+      {"exchange", "pairwise|paper", "pairwise",
+       "drag exchange: pairwise kernel weights (momentum-conserving) or the paper's Eq. (43)-(45)"},
+      {"porosity_min", "value", "0 (none)",
+       "floor of the porosity at water particles and grains (the paper uses 0.493)"},
+  };
+  return table;
+}
+
+FixIsphPorous::FixIsphPorous(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg) {
+  const std::string prefix = "fix isph/porous: ";
+  auto fail = [&](const std::string &message) { error->all(FLERR, (prefix + message).c_str()); };
+  for (int k = 3; k < narg; ++k) {
+    const std::string key = arg[k];
+    auto value = [&]() -> std::string {
+      if (k + 1 >= narg) {
+        for (const auto &doc : keyword_table())
+          if (key == doc.name) fail("keyword '" + key + "' expects " + doc.form);
+      }
+      return arg[++k];
+    };
+    if (key == "fluid") {
+      fluid_id_ = value();
+    } else if (key == "exchange") {
+      const std::string mode = value();
+      if (mode == "pairwise") options_.exchange = isph::GrainExchange::pairwise;
+      else if (mode == "paper") options_.exchange = isph::GrainExchange::paper;
+      else fail("keyword 'exchange' expects pairwise|paper, got '" + mode + "'");
+    } else if (key == "porosity_min") {
+      const std::string text = value();
+      char *end = nullptr;
+      const double floor = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != '\0' || !(floor >= 0.0 && floor < 1.0))
+        fail("keyword 'porosity_min' expects a number in [0, 1), got '" + text + "'");
+      options_.porosity_floor = floor;
+    } else {
+      std::string known;
+      for (const auto &doc : keyword_table()) known += std::string(" ") + doc.name;
+      fail("unknown keyword '" + key + "' (known:" + known + ")");
+    }
+  }
+  if (domain->dimension != 3) fail("the coupling with grains needs a 3-d scene");
+  if (!atom->radius_flag || !atom->rmass_flag)
+    fail("the group's atoms need a radius and a mass (atom_style sphere or granular)");
+  vector_flag = 1;
+  size_vector = g_count;
+  global_freq = 1;
+  extvector = 0;
+  peratom_flag = 1;
+  size_peratom_cols = columns_;
+  peratom_freq = 1;
+}
+
+FixIsphPorous::~FixIsphPorous() {
+  // The fluid fix may already be gone (unfix, or destruction order): look it up by ID.
+  if (fluid_ && modify->find_fix(fluid_->id) >= 0) fluid_->remove_coupler(this);
+  memory->destroy(array_atom);
+}
+
+int FixIsphPorous::setmask() { return LAMMPS_NS::FixConst::POST_FORCE; }
+
+void FixIsphPorous::init() {
+  fluid_ = find_fluid(lmp, fluid_id_, "isph/porous");
+  fluid_->add_coupler(this);
+  // Ghost atoms must reach the kernel support once the fluid is decomposed like the DEM (today
+  // the coupling gathers the group on every rank, but scripts written now keep working then).
+  if (comm->nprocs > 1) {
+    const double support = fluid_->solver().settings().support();
+    const double ghost = std::max(neighbor->cutneighmax, comm->cutghostuser);
+    if (ghost < support) {
+      char message[256];
+      std::snprintf(message, sizeof message,
+                    "fix isph/porous: ghost atoms reach %g, less than the kernel support r_e = %g; "
+                    "add 'communicate single cutoff %g' before the fix",
+                    ghost, support, support);
+      error->all(FLERR, message);
+    }
+  }
+}
+
+void FixIsphPorous::setup(int vflag) { post_force(vflag); }
+
+void FixIsphPorous::before_fluid_step(isph::FluidSolver &solver) {
+  const GroupAtoms atoms = gather_group(lmp, groupbit);
+  isph::SolidPhase grains;
+  for (std::size_t k = 0; k < atoms.size(); ++k) {
+    const double r = atoms.radius[k];
+    grains.add(atoms.position[k], 4.0 / 3.0 * pi * r * r * r, 2.0 * r);
+    grains.velocity.back() = atoms.velocity[k];
+  }
+  solver.set_grains(std::move(grains), options_);
+  grain_of_tag_ = atoms.index_of_tag;
+}
+
+void FixIsphPorous::after_fluid_step(isph::FluidSolver &solver, double) {
+  coupling_ = solver.grain_coupling();
+}
+
+long FixIsphPorous::grain_of(int tag) const {
+  const auto it = grain_of_tag_.find(tag);
+  if (it == grain_of_tag_.end() || it->second >= coupling_.drag.size()) return -1;
+  return static_cast<long>(it->second);
+}
+
+// The forces of the last fluid step, on the group's local atoms (every rank holds all grains).
+void FixIsphPorous::post_force(int) {
+  double **f = atom->f;
+  for (int i = 0; i < atom->nlocal; ++i) {
+    if (!(atom->mask[i] & groupbit)) continue;
+    const long g = grain_of(atom->tag[i]);
+    if (g < 0) continue;
+    const isph::Vec3 force = coupling_.drag[g] + coupling_.buoyancy[g];
+    f[i][0] += force.x;
+    f[i][1] += force.y;
+    f[i][2] += force.z;
+  }
+  refresh_atom_array();
+}
+
+// Per-atom columns f_ID[1..13]: porosity eps_s, drag (3), buoyancy (3), water velocity seen (3),
+// hydraulic gradient i_s (3).
+void FixIsphPorous::refresh_atom_array() {
+  if (atom->nmax > nmax_) {
+    nmax_ = atom->nmax;
+    memory->destroy(array_atom);
+    memory->create(array_atom, nmax_, columns_, "isph/porous:array_atom");
+  }
+  for (int i = 0; i < atom->nlocal; ++i) {
+    double *row = array_atom[i];
+    for (int c = 0; c < columns_; ++c) row[c] = 0.0;
+    if (!(atom->mask[i] & groupbit)) continue;
+    const long g = grain_of(atom->tag[i]);
+    if (g < 0) { row[0] = 1.0; continue; }
+    row[0] = coupling_.porosity[g];
+    const isph::Vec3 *fields[4] = {&coupling_.drag[g], &coupling_.buoyancy[g],
+                                   &coupling_.fluid_velocity[g], &coupling_.hydraulic_gradient[g]};
+    for (int v = 0; v < 4; ++v)
+      for (int a = 0; a < 3; ++a) row[1 + 3 * v + a] = (*fields[v])[a];
+  }
+}
+
+double FixIsphPorous::compute_vector(int n) {
+  const isph::Vec3 &drag = coupling_.total_drag, &buoyancy = coupling_.total_buoyancy;
+  switch (n + 1) {
+  case g_drag_x: return drag.x;
+  case g_drag_y: return drag.y;
+  case g_drag_z: return drag.z;
+  case g_buoyancy_x: return buoyancy.x;
+  case g_buoyancy_y: return buoyancy.y;
+  case g_buoyancy_z: return buoyancy.z;
+  case g_imbalance: return isph::norm(drag + coupling_.reaction);
+  case g_imbalance_relative: {
+    const double total = isph::norm(drag);
+    return total > 0.0 ? isph::norm(drag + coupling_.reaction) / total : 0.0;
+  }
+  default: return 0.0;
+  }
+}
+
+double FixIsphPorous::memory_usage() { return static_cast<double>(nmax_) * columns_ * sizeof(double); }
+
+} // namespace isphdem

@@ -1,0 +1,60 @@
+// fix ID group isph/porous keyword value ...
+//
+// Unresolved coupling of a DEM group (the rubble) with the fluid of fix isph/fluid: the group's
+// spheres make the porosity, Eq. (32)-(34), feel the drag, Eq. (43)-(44) (pairwise by default),
+// and the buoyancy -grad p V_s, Eq. (38); the water feels the resistance of Eq. (9)-(12). The
+// forces of a fluid step are held constant over the N DEM steps that follow (post_force).
+// Keywords in keyword_table() and the README's reference section.
+#pragma once
+
+#include "fix.h"
+#include "fluid_coupler.h"
+
+#include "isph/fluid_solver.h"
+
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+namespace isphdem {
+
+class FixIsphFluid;
+
+class FixIsphPorous : public LAMMPS_NS::Fix, public FluidCoupler {
+public:
+  FixIsphPorous(LAMMPS_NS::LAMMPS *lmp, int narg, char **arg);
+  ~FixIsphPorous() override;
+
+  int setmask() override;
+  void init() override;
+  void setup(int vflag) override;
+  void post_force(int vflag) override;
+  double compute_vector(int n) override;
+  double memory_usage() override;
+
+  void before_fluid_step(isph::FluidSolver &solver) override;
+  void after_fluid_step(isph::FluidSolver &solver, double dt) override;
+
+  // Per grain (sorted by atom ID) of the last fluid step, and where each atom ID sits there.
+  const isph::GrainCoupling &coupling() const { return coupling_; }
+  // Index of atom ID `tag` in coupling(), or -1 when the fluid has not seen it yet.
+  long grain_of(int tag) const;
+
+  struct KeywordDoc {
+    const char *name, *form, *default_value, *meaning;
+  };
+  static const std::vector<KeywordDoc> &keyword_table();
+
+private:
+  void refresh_atom_array();
+
+  std::string fluid_id_;
+  FixIsphFluid *fluid_ = nullptr;
+  isph::GrainOptions options_;
+  isph::GrainCoupling coupling_;
+  std::unordered_map<int, std::size_t> grain_of_tag_;
+  int columns_ = 13;
+  int nmax_ = 0;
+};
+
+} // namespace isphdem

@@ -1,0 +1,34 @@
+// The interface between fix isph/fluid and the fixes that couple it to LIGGGHTS atoms
+// (isph/porous, isph/wall). The fluid fix calls every registered coupler around each fluid step:
+// before it, the coupler hands the solver its atoms (grains, moving walls); after it, the coupler
+// takes the forces, which it holds constant over the next N DEM steps (post_force).
+#pragma once
+
+#include <string>
+
+namespace isph {
+class FluidSolver;
+}
+namespace LAMMPS_NS {
+class LAMMPS;
+}
+
+namespace isphdem {
+
+class FixIsphFluid;
+
+// The fix isph/fluid a coupling fix talks to: the one with ID `id`, or (id empty) the only one
+// in the script. Stops with error->all naming `style` when there is none or more than one.
+FixIsphFluid *find_fluid(LAMMPS_NS::LAMMPS *lmp, const std::string &id, const char *style);
+
+class FluidCoupler {
+public:
+  virtual ~FluidCoupler() = default;
+  // Called at the setup of the first run, before the fluid is prepared (moving walls must be
+  // added then), and before every fluid step.
+  virtual void before_fluid_step(isph::FluidSolver &solver) = 0;
+  // Called after every fluid step with the step's length.
+  virtual void after_fluid_step(isph::FluidSolver &solver, double dt) = 0;
+};
+
+} // namespace isphdem
