@@ -51,6 +51,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"rho", "value", "required", "fluid density rho_f (mass/length^3)"},
       {"nu", "value", "required", "kinematic viscosity nu_f (length^2/time)"},
       {"gravity", "gx gy gz", "required", "gravitational acceleration g (length/time^2)"},
+      {"mean_pressure_gradient", "Gx Gy Gz", "0 0 0",
+       "mean pressure gradient along periodic axes (pressure/length): p = p' + G.x, body force g - G/rho"},
       {"fill", "region-ID ...", "required", "LIGGGHTS regions filled with water at start"},
       {"porous", "region-ID porosity eps d50 D", "none",
        "fixed porous zone (repeatable): porosity eps, mean grain diameter D50 (length)"},
@@ -159,6 +161,11 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     if (key == "spacing") { s.spacing = number(k++, "spacing"); have_spacing = true; }
     else if (key == "rho") { s.density = number(k++, "rho"); have_rho = true; }
     else if (key == "nu") { s.viscosity = number(k++, "nu"); have_nu = true; }
+    else if (key == "mean_pressure_gradient") {
+      s.mean_pressure_gradient = isph::Vec3(number(k, key.c_str()), number(k + 1, key.c_str()),
+                                            number(k + 2, key.c_str()));
+      k += 3;
+    }
     else if (key == "gravity") {
       s.gravity = isph::Vec3(number(k, "gravity"), number(k + 1, "gravity"), number(k + 2, "gravity"));
       k += 3;

@@ -61,6 +61,10 @@ FluidSolver::FluidSolver(FluidSettings settings)
                                   " must be at least 2 r_e = " + std::to_string(2 * s.support()) +
                                   " long");
   }
+  for (int a = 0; a < 3; ++a)
+    if (s.mean_pressure_gradient[a] != 0.0 && !(a < dims && s.box.periodic[a]))
+      throw std::invalid_argument(std::string("isph: a mean pressure gradient needs a periodic axis; ") +
+                                  axis_name(a) + " is not one");
   if (dims == 2 && (s.wall[4] || s.wall[5]))
     throw std::invalid_argument("isph: a 2-d fluid lies in the x-y plane; it has no z walls");
   pressure_solver_ = make_pressure_solver(s.ppe_solver);
@@ -366,9 +370,12 @@ void FluidSolver::prepare() {
   prepared_ = true;
 }
 
-// Eq. (56): Delta H_i = p_i / (rho_f |g|) + Delta z_i, Delta z the height above head_datum along
-// -g; Eq. (57): i_i = <grad Delta H>_i in the symmetric form with the apparent density. A wall
-// particle's head, through the hydrostatic pressure extension, equals the fluid particle's.
+// Eq. (56): Delta H_i = p_i / (rho_f |g|) + Delta z_i, with p = p' + G . x (the mean gradient G
+// of a periodic column) and Delta z the height above head_datum along -g. Eq. (57):
+// i_i = <grad Delta H>_i = (<grad p'>_i + G) / (rho_f |g|) + e_up, with the corrector's pressure
+// gradient (the last step's; 0 before the first): the height term's gradient is e_up exactly,
+// where the symmetric form of Eq. (57) would differentiate the jump of z across a periodic
+// boundary and carry the lattice error of Eq. (29).
 void FluidSolver::compute_head() {
   const auto &s = settings_;
   const std::size_t n = particles_.size();
@@ -377,18 +384,14 @@ void FluidSolver::compute_head() {
   hydraulic_gradient_.assign(n, Vec3());
   if (g == 0.0) return;
   const Vec3 up = s.gravity * (-1.0 / g);
-  for (std::size_t i = 0; i < n; ++i)
-    piezo_head_[i] = particles_.pressure[i] / (s.density * g) + dot(up, particles_.position[i]) - s.head_datum;
-  const Neighbourhood nb = neighbourhood();
-  const auto &kind = particles_.kind;
-#pragma omp parallel for schedule(static)
+  const Vec3 &G = s.mean_pressure_gradient;
+  const bool have_gradient = pressure_gradient_.size() == n;
   for (std::size_t i = 0; i < n; ++i) {
-    if (kind[i] != Kind::fluid) continue;
-    const auto density = [&](std::size_t j) {
-      return operator_density(j);
-    };
-    const auto head = [&](std::size_t j) { return is_wall(kind[j]) ? piezo_head_[i] : piezo_head_[j]; };
-    hydraulic_gradient_[i] = gradient_symmetric_volume(nb, i, density, head);
+    const Vec3 &x = particles_.position[i];
+    piezo_head_[i] = (particles_.pressure[i] + dot(G, x)) / (s.density * g) + dot(up, x) - s.head_datum;
+    if (particles_.kind[i] != Kind::fluid) continue;
+    const Vec3 grad_p = have_gradient ? pressure_gradient_[i] : Vec3();
+    hydraulic_gradient_[i] = (grad_p + G) / (s.density * g) + up;
   }
 }
 
@@ -518,6 +521,7 @@ void FluidSolver::detect_free_surface() {
 // at the top of this file (divided by the fluid neighbour's beta where it is used).
 void FluidSolver::predict(double dt) {
   const auto &s = settings_;
+  const Vec3 body = s.body_force(); // g - G / rho_f
   const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   predicted_velocity_.resize(n);
@@ -533,11 +537,11 @@ void FluidSolver::predict(double dt) {
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) {
-      predicted_velocity_[i] = v[i] + (s.gravity - particles_.acceleration[i]) * dt;
+      predicted_velocity_[i] = v[i] + (body - particles_.acceleration[i]) * dt;
       continue;
     }
     const double eps = porosity[i];
-    Vec3 acceleration = s.gravity;
+    Vec3 acceleration = body;
     if (viscous) {
       // Eq. (21) applied to each velocity component with nu_E of Eq. (5); a no-slip wall
       // contributes its own velocity, a slip wall nothing.
@@ -579,6 +583,7 @@ void FluidSolver::predict(double dt) {
 // fluid particles that are not on the free surface.
 void FluidSolver::assemble_ppe(double dt) {
   const auto &s = settings_;
+  const Vec3 body = s.body_force(); // g - G / rho_f
   const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   const auto &kind = particles_.kind;
@@ -660,7 +665,7 @@ void FluidSolver::assemble_ppe(double dt) {
       return operator_density(j);
     }, [&](std::size_t j) {
       if (is_wall(kind[j]))
-        return particles_.velocity[j] + (s.gravity - particles_.acceleration[j]) * (dt / beta_i);
+        return particles_.velocity[j] + (body - particles_.acceleration[j]) * (dt / beta_i);
       return predicted_velocity_[j];
     });
     // Eq. (31): C_r/eps (rho_f/dt div + gamma (rho_hat - <rho_hat>)/dt^2). The factor C_r/eps
@@ -680,7 +685,7 @@ void FluidSolver::assemble_ppe(double dt) {
       if (is_wall(kind[j])) {
         const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) / beta_i;
         // Known wall term: c (p_w - p_i) with the hydrostatic extension.
-        source -= c * rho * dot(s.gravity - particles_.acceleration[j], rij);
+        source -= c * rho * dot(body - particles_.acceleration[j], rij);
         continue;
       }
       const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) *
@@ -709,6 +714,7 @@ void FluidSolver::assemble_ppe(double dt) {
 // gradient (porous scenes), then the position update Eq. (30).
 void FluidSolver::correct(double dt) {
   const auto &s = settings_;
+  const Vec3 body = s.body_force(); // g - G / rho_f
   const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   const auto &kind = particles_.kind;
@@ -726,12 +732,12 @@ void FluidSolver::correct(double dt) {
       if (is_wall(kind[j])) continue;
       const Vec3 r = nb.r_ij(j, w); // x_w - x_j
       const double W = kernel_.value(norm(r));
-      sum += W * (p[j] + rho * dot(s.gravity - particles_.acceleration[w], r));
+      sum += W * (p[j] + rho * dot(body - particles_.acceleration[w], r));
       weight += W;
     }
     particles_.pressure[w] = weight > 0.0 ? sum / weight : 0.0;
   }
-  const bool keep_gradient = has_grains();
+  const bool keep_gradient = porous(); // for the hydraulic gradient and the buoyancy
   if (keep_gradient) pressure_gradient_.assign(n, Vec3());
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
@@ -741,7 +747,7 @@ void FluidSolver::correct(double dt) {
     };
     const auto pressure = [&](std::size_t j) {
       if (!is_wall(kind[j])) return p[j];
-      return p[i] + rho * dot(s.gravity - particles_.acceleration[j], nb.r_ij(i, j));
+      return p[i] + rho * dot(body - particles_.acceleration[j], nb.r_ij(i, j));
     };
     Vec3 grad_p;
     switch (s.pressure_gradient) {
@@ -865,7 +871,8 @@ void FluidSolver::couple_grains() {
     c.fluid_velocity[g] = velocity[g] * inv;
     c.hydraulic_gradient[g] = head_gradient[g] * inv;
     const double wetness = std::min(1.0, (water[g] + wall[g]) / lattice_sum_);
-    c.buoyancy[g] = grad_p[g] * (-inv * grains_.volume[g] * wetness);
+    // -(<grad p'> + G) V_s: the mean gradient of a periodic column pushes on the grains too
+    c.buoyancy[g] = (grad_p[g] * inv + s.mean_pressure_gradient) * (-grains_.volume[g] * wetness);
     if (!pairwise) {
       const double e = c.porosity[g];
       if (e < 1.0) {
@@ -887,6 +894,7 @@ void FluidSolver::couple_grains() {
 // (without, a submerged box feels 1.8 % less than its displaced weight at h = 1.2 r0).
 void FluidSolver::sum_wall_forces() {
   const auto &s = settings_;
+  const Vec3 body = s.body_force(); // g - G / rho_f
   const double inv_moment = 1.0 / lattice_gradient_moment(kernel_, s.spacing);
   const Neighbourhood nb = neighbourhood();
   const double rho = s.density;
@@ -899,7 +907,7 @@ void FluidSolver::sum_wall_forces() {
       const auto j = neighbours_[k];
       if (particles_.kind[j] != Kind::moving_wall) continue;
       const Vec3 r = nb.r_ij(i, j);
-      const double p_j = p_i + rho * dot(s.gravity - particles_.acceleration[j], r);
+      const double p_j = p_i + rho * dot(body - particles_.acceleration[j], r);
       const double volume_j = nb.mass(i, j) / operator_density(j);
       force[j] += kernel_.gradient(r, norm(r)) * (particles_.mass[i] / rho * volume_j * (p_i + p_j) * inv_moment);
       any = true;
@@ -1034,7 +1042,7 @@ double FluidSolver::probe_pressure(const Vec3 &point) const {
     sum += w * particles_.pressure[j];
     weight += w;
   }
-  return weight > 0.0 ? sum / weight : 0.0;
+  return weight > 0.0 ? sum / weight + dot(settings_.mean_pressure_gradient, point) : 0.0;
 }
 
 // Water volume: a particle with a complete kernel support (neither itself nor any neighbour on

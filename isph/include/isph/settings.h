@@ -27,6 +27,10 @@ struct FluidSettings {
   double viscosity = 0.0;       // nu_f, kinematic
   double gamma = 0.01;          // relaxation coefficient of Eq. (31)
   Vec3 gravity;                 // g
+  // Mean pressure gradient G along periodic axes (pressure/length): the pressure is
+  // p = p' + G . x with p' periodic, so a periodic column can carry a head drop (seepage driven
+  // through a periodic bed). The water feels the body force g - G / rho_f.
+  Vec3 mean_pressure_gradient;
   Box box;                      // the fluid domain; walls lie outside its faces
   std::array<bool, 6> wall{};   // which faces carry wall particles (indexed by Face)
   bool no_slip = true;          // wall condition for the viscous term
@@ -55,6 +59,7 @@ struct FluidSettings {
   double head_datum = 0.0;      // height (along -g) where the piezo head Eq. (56) is zero
 
   double h() const { return smoothing_ratio * spacing; }
+  Vec3 body_force() const { return gravity - mean_pressure_gradient / density; }
   double support() const { return 2.0 * h(); }
   int layers() const;           // wall layers actually used
   double particle_volume() const; // r0^dimension
