@@ -399,7 +399,11 @@ void FixIsphFluid::utils_print(const std::string &text) {
 // error->one aborts without flushing buffered screen and log output: flush first, so the
 // thermo lines before a failure are not lost.
 void FixIsphFluid::fail_one(const std::string &message) {
-  if (screen) fflush(screen);
+  // error->one of LIGGGHTS 3.8 does not always reach the screen before MPI_Abort: print it here.
+  if (screen) {
+    fprintf(screen, "ERROR on proc %d: %s\n", comm->me, message.c_str());
+    fflush(screen);
+  }
   if (logfile) {
     fprintf(logfile, "ERROR on proc %d: %s\n", comm->me, message.c_str());
     fflush(logfile);

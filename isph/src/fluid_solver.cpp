@@ -798,6 +798,36 @@ void FluidSolver::correct(double dt) {
     }
     particles_.position[i] = r;
   }
+  if (!wall_blocks_.empty()) keep_off_moving_walls(dt);
+}
+
+// Safeguard for moving walls, as the reflection above is for the box faces: a water particle
+// closer than r0/2 to a moving wall particle (where that particle will be after the step,
+// x_w + v_w dt) is inside the body. It is put back at r0/2 from that wall particle and loses the
+// part of its velocity relative to the wall that points into it. The count is reported with the
+// wall reflections.
+void FluidSolver::keep_off_moving_walls(double dt) {
+  const auto &s = settings_;
+  const double reach = 0.5 * s.spacing;
+  const std::size_t n = particles_.size();
+  std::vector<Vec3> &v = particles_.velocity;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (particles_.kind[i] != Kind::fluid) continue;
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      if (particles_.kind[j] != Kind::moving_wall) continue;
+      const Vec3 wall = particles_.position[j] + particles_.velocity[j] * dt;
+      Vec3 r = s.box.minimum_image(particles_.position[i] - wall); // from the wall particle to i
+      const double d = norm(r);
+      if (d >= reach) continue;
+      const Vec3 normal = d > 1e-12 * reach ? r / d : Vec3(0, 0, 1);
+      particles_.position[i] = s.box.wrap(wall + normal * reach);
+      const Vec3 relative = v[i] / particles_.porosity[i] - particles_.velocity[j];
+      const double into = dot(relative, normal);
+      if (into < 0.0) v[i] -= normal * (into * particles_.porosity[i]);
+      ++wall_reflections_;
+    }
+  }
 }
 
 // What the water does to the grains, with the kernel weights of the step (positions x^n):

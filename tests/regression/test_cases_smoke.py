@@ -14,6 +14,7 @@ SHORT = {
     "settling": {"t_end": 0.003},
     "dambreak3d": {"n": 10, "steps": 2},
     "dambreak_porous": {"t_end": 0.002},
+    "floating_box": {"t_end": 0.003, "inputs": str(ROOT / "liggghts_inputs")},
     "darcy_channel": {"cycles": 0.02},
     "hydrostatic": {"t_end": 0.005},
     "hydrostatic_porous": {"t_end": 0.005},

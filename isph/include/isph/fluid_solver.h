@@ -161,6 +161,7 @@ private:
   void locate_moving_walls();
   void couple_grains();
   void sum_wall_forces();
+  void keep_off_moving_walls(double dt);
 
   FluidSettings settings_;
   CubicSplineKernel kernel_;
