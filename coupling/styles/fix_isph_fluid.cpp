@@ -79,6 +79,9 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"dt_check", "warn|error|off", "warn", "what to do when dt_ISPH exceeds the CFL/viscous limit"},
       {"cfl", "value", "0.25", "CFL number: dt_ISPH <= cfl h / max speed"},
       {"sort_every", "N", "10", "reorder particles by cell every N fluid steps (0: never)"},
+      {"level", "x0 x1 z", "none",
+       "hold the water between x0 and x1 (full width, from the floor) at level z (repeatable)"},
+      {"level_rate", "dz/dt zmax", "0", "the last level rises at dz/dt up to zmax (time from the start)"},
       {"probe", "x y z", "none", "pressure sensor at a point, f_ID[11], [12], ... (repeatable)"},
       {"output_every", "N", "0", "write HDF5/XDMF every N fluid steps (0: never)"},
       {"output_path", "dir", "isph_output", "folder of the fluid output"},
@@ -93,7 +96,7 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
 
   isph::FluidSettings settings;
   parse(narg, arg, settings);
-  size_vector = g_count + static_cast<int>(probes_.size() / 3);
+  size_vector = g_count + static_cast<int>(probes_.size() / 3 + settings.levels.size());
   std::string failure;
   try {
     solver_ = std::make_unique<isph::FluidSolver>(settings);
@@ -250,6 +253,21 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     }
     else if (key == "cfl") s.cfl = number(k++, "cfl");
     else if (key == "sort_every") s.sort_every = integer(k++, "sort_every");
+    else if (key == "level") {
+      isph::LevelZone zone;
+      zone.lo = number(k, "level");
+      zone.hi = number(k + 1, "level");
+      zone.level = number(k + 2, "level");
+      zone.level_max = zone.level;
+      s.levels.push_back(zone);
+      k += 3;
+    }
+    else if (key == "level_rate") {
+      if (s.levels.empty()) fail("keyword 'level_rate' must follow a 'level' keyword");
+      s.levels.back().rate = number(k, "level_rate");
+      s.levels.back().level_max = number(k + 1, "level_rate");
+      k += 2;
+    }
     else if (key == "probe") {
       for (int d = 0; d < 3; ++d) probes_.push_back(number(k + d, "probe"));
       k += 3;
@@ -523,7 +541,11 @@ double FixIsphFluid::compute_vector(int n) {
   case g_time_left: return progress().second;
   default: {
     const std::size_t probe = static_cast<std::size_t>(n - g_count);
-    if (3 * probe + 2 >= probes_.size()) return 0.0;
+    if (3 * probe + 2 >= probes_.size()) { // after the probes: the level zones' water levels
+      const std::size_t zone = probe - probes_.size() / 3;
+      const auto &levels = solver_->levels();
+      return zone < levels.size() ? levels[zone] : 0.0;
+    }
     return solver_->probe_pressure(
         isph::Vec3(probes_[3 * probe], probes_[3 * probe + 1], probes_[3 * probe + 2]));
   }

@@ -50,6 +50,7 @@ private:
 
   std::string fluid_id_;
   FixIsphFluid *fluid_ = nullptr;
+  std::string fluid_found_id_; // ID of fluid_, a copy: fluid_ may be deleted before this fix
   isph::GrainOptions options_;
   isph::GrainCoupling coupling_;
   std::unordered_map<int, std::size_t> grain_of_tag_;

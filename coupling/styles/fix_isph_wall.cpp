@@ -41,7 +41,9 @@ FixIsphWall::FixIsphWall(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg
 }
 
 FixIsphWall::~FixIsphWall() {
-  if (fluid_ && modify->find_fix(fluid_->id) >= 0) fluid_->remove_coupler(this);
+  // The fluid fix may already be gone (unfix, or destruction order): look it up by its ID.
+  const int f = fluid_found_id_.empty() ? -1 : modify->find_fix(fluid_found_id_.c_str());
+  if (f >= 0 && modify->fix[f] == static_cast<Fix *>(fluid_)) fluid_->remove_coupler(this);
   memory->destroy(array_atom);
 }
 
@@ -50,6 +52,7 @@ int FixIsphWall::setmask() { return LAMMPS_NS::FixConst::POST_FORCE; }
 void FixIsphWall::init() {
   fluid_ = find_fluid(lmp, fluid_id_, "isph/wall");
   fluid_->add_coupler(this);
+  fluid_found_id_ = fluid_->id;
 }
 
 void FixIsphWall::setup(int vflag) { post_force(vflag); }

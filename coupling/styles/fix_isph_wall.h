@@ -40,6 +40,7 @@ private:
 
   std::string fluid_id_;
   FixIsphFluid *fluid_ = nullptr;
+  std::string fluid_found_id_; // ID of fluid_, a copy: fluid_ may be deleted before this fix
   bool added_ = false;
   std::size_t block_ = 0;
   std::vector<int> tags_;                       // the block's atoms, sorted by ID

@@ -67,6 +67,14 @@ FluidSolver::FluidSolver(FluidSettings settings)
                                   axis_name(a) + " is not one");
   if (dims == 2 && (s.wall[4] || s.wall[5]))
     throw std::invalid_argument("isph: a 2-d fluid lies in the x-y plane; it has no z walls");
+  for (const auto &zone : s.levels) {
+    if (up_axis() < 0)
+      throw std::invalid_argument("isph: level control needs gravity along one axis of the box");
+    if (zone.axis == up_axis() || zone.axis < 0 || zone.axis >= dims)
+      throw std::invalid_argument("isph: a level zone spans a horizontal axis of the fluid");
+    if (!(zone.lo < zone.hi) || zone.lo < s.box.lo[zone.axis] || zone.hi > s.box.hi[zone.axis])
+      throw std::invalid_argument("isph: a level zone must lie inside the box, lo < hi");
+  }
   pressure_solver_ = make_pressure_solver(s.ppe_solver);
   lattice_sum_ = lattice_kernel_sum(kernel_, s.spacing);
   {
@@ -312,7 +320,7 @@ void FluidSolver::compute_porosity() {
     double solid = 0.0, diameter = 0.0;
     Vec3 velocity;
     solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
-      const double w = solids_.volume[k] * kernel_.value(norm(r));
+      const double w = solids_.volume[k] * own_W(i, norm(r));
       solid += w;
       diameter += w * solids_.diameter[k];
       velocity += solids_.velocity[k] * w;
@@ -321,7 +329,7 @@ void FluidSolver::compute_porosity() {
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
       if (!is_wall(particles_.kind[j])) continue;
-      wall += particles_.mass[j] / s.density * kernel_.value(norm(nb.r_ij(i, j)));
+      wall += particles_.mass[j] / s.density * nb.W(i, j, norm(nb.r_ij(i, j)));
     }
     const double open = std::max(1.0 - wall, 1e-6);
     particles_.porosity[i] = std::clamp(1.0 - solid / open, floor, 1.0);
@@ -339,7 +347,7 @@ void FluidSolver::compute_porosity() {
     for (auto k = neighbours_.begin(w); k < neighbours_.end(w); ++k) {
       const auto j = neighbours_[k];
       if (is_wall(particles_.kind[j])) continue;
-      const double W = kernel_.value(norm(nb.r_ij(w, j)));
+      const double W = nb.W(w, j, norm(nb.r_ij(w, j)));
       sum += W * particles_.porosity[j];
       weight += W;
     }
@@ -363,6 +371,8 @@ void FluidSolver::prepare() {
     for (std::size_t i = 0; i < particles_.size(); ++i)
       if (particles_.kind[i] == Kind::fluid)
         particles_.mass[i] = medium_porosity_[i] * settings_.density * volume;
+    build_neighbours(); // the smoothing lengths follow the new masses
+    compute_porosity();
   }
   compute_density();
   detect_free_surface();
@@ -404,16 +414,52 @@ void FluidSolver::sort_by_cell() {
 Neighbourhood FluidSolver::neighbourhood() const {
   Neighbourhood nb{particles_, neighbours_, kernel_, settings_.box, eta2_};
   if (!medium_porosity_.empty()) nb.porosity = &medium_porosity_;
+  if (variable_smoothing()) nb.smoothing = &smoothing_;
   return nb;
+}
+
+bool FluidSolver::variable_smoothing() const {
+  return settings_.smoothing_follows_volume && porous();
+}
+
+// W(r, h_i): the kernel of particle i alone (sums over points that are not particles: solids).
+double FluidSolver::own_W(std::size_t i, double r) const {
+  return variable_smoothing() ? kernel_.value(r, smoothing_[i]) : kernel_.value(r);
+}
+
+// Smoothing length of each particle in porous scenes: h_i = (h / r0) V_hat_i^(1/d), with the
+// apparent volume V_hat_i = m_i / (eps_i rho_f) of Eq. (36) (the medium's porosity of the last
+// step), capped at 1.6 h. Water that flows from open water into a porous zone keeps its mass
+// rho_f r0^d, so its apparent volume swells to r0^d / eps (Fig. 3 of the paper) and its
+// neighbours spread out: with the fixed h = 1.2 r0 a particle that entered a zone of eps 0.45
+// in 2-d keeps only 6-8 neighbours and its pressure and velocity swing (the inflowing face of a
+// porous dam, Liu et al. 1999, blew up at 0.4 s). Scaling h with the particle's own spacing
+// keeps the neighbour count of the lattice; lattice water (mass eps rho r0^d in a zone, rho r0^d
+// in open water) keeps h = 1.2 r0. Walls keep h.
+void FluidSolver::compute_smoothing() {
+  if (!variable_smoothing()) return;
+  const auto &s = settings_;
+  const std::size_t n = particles_.size();
+  const double h0 = s.h(), cap = 1.6 * s.h(), exponent = 1.0 / s.dimension;
+  smoothing_.assign(n, h0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (particles_.kind[i] != Kind::fluid) continue;
+    const double eps = site_porosity_.empty() ? particles_.porosity[i] : site_porosity(particles_.position[i]);
+    const double volume = particles_.mass[i] / (eps * s.density);
+    smoothing_[i] = std::clamp(s.smoothing_ratio * std::pow(volume, exponent), h0, cap);
+  }
 }
 
 // Lists for the fluid and for the wall particles near it; walls far from water get none.
 void FluidSolver::build_neighbours() {
+  compute_smoothing();
   const std::size_t n = particles_.size();
   active_.resize(n);
   for (std::size_t i = 0; i < n; ++i) active_[i] = particles_.kind[i] == Kind::fluid;
-  neighbours_.build(particles_.position, settings_.box, settings_.support(), grid_lo_, grid_hi_,
-                    &active_);
+  double radius = settings_.support();
+  if (variable_smoothing())
+    for (double h : smoothing_) radius = std::max(radius, 2.0 * h);
+  neighbours_.build(particles_.position, settings_.box, radius, grid_lo_, grid_hi_, &active_);
 }
 
 void FluidSolver::update_neighbours_and_density() {
@@ -443,10 +489,10 @@ void FluidSolver::compute_density() {
       particles_.apparent_density[i] = 0.0;
       continue;
     }
-    double volume_sum = particles_.mass[i] / operator_density(i) * kernel_.value(0.0);
+    double volume_sum = particles_.mass[i] / operator_density(i) * nb.W(i, i, 0.0);
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
-      volume_sum += nb.mass(i, j) / operator_density(j) * kernel_.value(norm(nb.r_ij(i, j)));
+      volume_sum += nb.mass(i, j) / operator_density(j) * nb.W(i, j, norm(nb.r_ij(i, j)));
     }
     particles_.apparent_density[i] = particles_.porosity[i] * rho * volume_sum * inv_lattice;
   }
@@ -503,12 +549,21 @@ void FluidSolver::detect_free_surface() {
   const std::size_t n = particles_.size();
   const double ratio = settings_.free_surface_ratio;
   const std::uint32_t fewest = static_cast<std::uint32_t>(lattice_neighbours_ / 4);
+  const bool variable = variable_smoothing();
+  const Neighbourhood nb = neighbourhood();
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) { particles_.free_surface[i] = 0; continue; }
     const double target = particles_.porosity[i] * settings_.density;
-    particles_.free_surface[i] = particles_.apparent_density[i] < ratio * target ||
-                                 neighbours_.end(i) - neighbours_.begin(i) < fewest;
+    std::uint32_t count = static_cast<std::uint32_t>(neighbours_.end(i) - neighbours_.begin(i));
+    if (variable) { // the lists reach the largest support: count the pair's own support only
+      count = 0;
+      for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+        const auto j = neighbours_[k];
+        count += norm(nb.r_ij(i, j)) < 2.0 * nb.h(i, j);
+      }
+    }
+    particles_.free_surface[i] = particles_.apparent_density[i] < ratio * target || count < fewest;
   }
 }
 
@@ -683,12 +738,12 @@ void FluidSolver::assemble_ppe(double dt) {
       const auto j = neighbours_[k];
       const Vec3 rij = nb.r_ij(i, j);
       if (is_wall(kind[j])) {
-        const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) / beta_i;
+        const double c = laplacian_volume_coefficient(nb, i, j, rij, nb.mass(i, j) / operator_density(j)) / beta_i;
         // Known wall term: c (p_w - p_i) with the hydrostatic extension.
         source -= c * rho * dot(body - particles_.acceleration[j], rij);
         continue;
       }
-      const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) *
+      const double c = laplacian_volume_coefficient(nb, i, j, rij, nb.mass(i, j) / operator_density(j)) *
                        0.5 * (1.0 / beta_i + 1.0 / beta_[j]);
       diagonal += c;
       if (ppe_row_[j] >= 0) {
@@ -731,7 +786,7 @@ void FluidSolver::correct(double dt) {
       const auto j = neighbours_[k];
       if (is_wall(kind[j])) continue;
       const Vec3 r = nb.r_ij(j, w); // x_w - x_j
-      const double W = kernel_.value(norm(r));
+      const double W = nb.W(w, j, norm(r));
       sum += W * (p[j] + rho * dot(body - particles_.acceleration[w], r));
       weight += W;
     }
@@ -871,7 +926,7 @@ void FluidSolver::couple_grains() {
       solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
         if (k < zone_points_) return;
         const std::size_t g = k - zone_points_;
-        const double W = kernel_.value(norm(r));
+        const double W = own_W(i, norm(r));
         grain_weight += solids_.volume[k] * W;
         if (pairwise) {
           const Vec3 f = on_solids * (solids_.volume[k] * W * share);
@@ -939,7 +994,7 @@ void FluidSolver::sum_wall_forces() {
       const Vec3 r = nb.r_ij(i, j);
       const double p_j = p_i + rho * dot(body - particles_.acceleration[j], r);
       const double volume_j = nb.mass(i, j) / operator_density(j);
-      force[j] += kernel_.gradient(r, norm(r)) * (particles_.mass[i] / rho * volume_j * (p_i + p_j) * inv_moment);
+      force[j] += nb.grad_W(i, j, r) * (particles_.mass[i] / rho * volume_j * (p_i + p_j) * inv_moment);
       any = true;
     }
   }
@@ -969,7 +1024,7 @@ void FluidSolver::shift(double dt) {
       const auto j = neighbours_[k];
       const Vec3 r = nb.r_ij(i, j);
       const double volume = particles_.mass[j] / (particles_.porosity[j] * s.density);
-      grad_c += kernel_.gradient(r, norm(r)) * volume;
+      grad_c += nb.grad_W(i, j, r) * volume;
     }
     const double speed = norm(particles_.velocity[i]) / particles_.porosity[i];
     Vec3 delta = grad_c * (-s.shifting * s.h() * speed * dt);
@@ -985,6 +1040,139 @@ void FluidSolver::shift(double dt) {
   }
   for (std::size_t i = 0; i < n; ++i)
     if (kind[i] == Kind::fluid) particles_.position[i] = s.box.wrap(particles_.position[i] + shift_[i]);
+}
+
+// The axis along -g, or -1 when gravity is not along an axis of the box.
+int FluidSolver::up_axis() const {
+  const Vec3 &g = settings_.gravity;
+  int axis = -1;
+  for (int a = 0; a < settings_.dimension; ++a)
+    if (g[a] != 0.0) axis = axis < 0 ? a : -2;
+  return axis >= 0 && g[axis] < 0.0 ? axis : -1;
+}
+
+// The zone's water level: the floor plus the apparent volume of its water particles over its
+// plan area (exact for water at rest whatever the particle arrangement). `members`, if given,
+// receives the particles in the zone.
+double FluidSolver::measure_level(const LevelZone &zone, std::vector<std::size_t> *members) const {
+  const auto &s = settings_;
+  const int up = up_axis();
+  double area = zone.hi - zone.lo;
+  for (int a = 0; a < s.dimension; ++a)
+    if (a != up && a != zone.axis) area *= s.box.length(a);
+  double volume = 0.0;
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    if (particles_.kind[i] != Kind::fluid) continue;
+    const double x = particles_.position[i][zone.axis];
+    if (x < zone.lo || x >= zone.hi) continue;
+    volume += particles_.mass[i] / (particles_.porosity[i] * s.density);
+    if (members) members->push_back(i);
+  }
+  return s.box.lo[up] + volume / area;
+}
+
+// Level control, after the step: water below its zone's target gets new particles one lattice
+// spacing above the lowest column tops, moving with the column's top particle (one particle per
+// column per step at most); water above it loses its highest particles. The
+// count of particles moved is the volume error over r0^d, so the level is held to within half a
+// particle layer's volume over the zone.
+void FluidSolver::control_levels() {
+  const auto &s = settings_;
+  if (s.levels.empty()) return;
+  const int up = up_axis();
+  const double r0 = s.spacing, volume = s.particle_volume();
+  levels_.resize(s.levels.size());
+  bool changed = false;
+  for (std::size_t z = 0; z < s.levels.size(); ++z) {
+    const LevelZone &zone = s.levels[z];
+    std::vector<std::size_t> members;
+    const double level = measure_level(zone, &members);
+    const double target = zone.target(time_);
+    double area = zone.hi - zone.lo;
+    int across = -1; // the horizontal axis across the zone (3-d)
+    for (int a = 0; a < s.dimension; ++a)
+      if (a != up && a != zone.axis) {
+        area *= s.box.length(a);
+        across = a;
+      }
+    const long count = std::lround((target - level) * area / volume);
+    levels_[z] = level;
+    if (count == 0) continue;
+    // Columns of the zone's lattice: the highest particle of each.
+    const int nx = std::max(1, static_cast<int>(std::floor((zone.hi - zone.lo) / r0 + 1e-9)));
+    const int ny = across >= 0 ? static_cast<int>(std::lround(s.box.length(across) / r0)) : 1;
+    std::vector<long> top(static_cast<std::size_t>(nx) * ny, -1);
+    for (std::size_t i : members) {
+      const Vec3 &x = particles_.position[i];
+      const int cx = std::clamp(static_cast<int>((x[zone.axis] - zone.lo) / r0), 0, nx - 1);
+      const int cy = across >= 0 ? std::clamp(static_cast<int>((x[across] - s.box.lo[across]) / r0), 0, ny - 1) : 0;
+      long &t = top[static_cast<std::size_t>(cy) * nx + cx];
+      if (t < 0 || x[up] > particles_.position[static_cast<std::size_t>(t)][up]) t = static_cast<long>(i);
+    }
+    if (count > 0) {
+      std::vector<std::size_t> columns(top.size());
+      for (std::size_t c = 0; c < columns.size(); ++c) columns[c] = c;
+      const auto height = [&](std::size_t c) {
+        return top[c] < 0 ? s.box.lo[up] - 0.5 * r0 : particles_.position[static_cast<std::size_t>(top[c])][up];
+      };
+      // The lowest layer first, and within a layer in column order, so that a layer grows as
+      // one contiguous sheet: a new particle beside new particles lets the row under it become
+      // interior (its support filled) and carry it; a lone particle on a free surface, where
+      // p = 0 above and below, would sink through it at g.
+      const auto layer = [&](std::size_t c) { return std::lround((height(c) - s.box.lo[up]) / r0); };
+      std::sort(columns.begin(), columns.end(), [&](std::size_t a, std::size_t b) {
+        return layer(a) != layer(b) ? layer(a) < layer(b) : a < b;
+      });
+      const long adds = std::min<long>(count, static_cast<long>(columns.size()));
+      for (long k = 0; k < adds; ++k) {
+        const std::size_t c = columns[static_cast<std::size_t>(k)];
+        Vec3 r;
+        r[zone.axis] = zone.lo + (static_cast<double>(c % nx) + 0.5) * r0;
+        if (across >= 0) r[across] = s.box.lo[across] + (static_cast<double>(c / nx) + 0.5) * r0;
+        r[up] = height(c) + r0;
+        if (s.dimension == 2) r.z = grid_lo_.z;
+        if (r[up] > s.box.hi[up]) continue;
+        // Not closer than 0.9 r0 to any particle, in the zone or beside it (a disordered or
+        // sloshing surface): a particle dropped onto another starts with a pressure spike.
+        bool crowded = false;
+        for (std::size_t i = 0; i < particles_.size() && !crowded; ++i)
+          crowded = norm2(s.box.minimum_image(particles_.position[i] - r)) < 0.81 * r0 * r0;
+        if (crowded) continue;
+        particles_.add(next_id_++, Kind::fluid, r, s.density * volume);
+        if (top[c] >= 0) particles_.velocity.back() = particles_.velocity[static_cast<std::size_t>(top[c])];
+        // The step's per-particle outputs follow the particles (head of water at rest, p = 0).
+        if (!piezo_head_.empty()) piezo_head_.push_back(dot(s.gravity, r) / -norm(s.gravity) - s.head_datum);
+        if (!hydraulic_gradient_.empty()) hydraulic_gradient_.push_back(hydraulic_gradient_[static_cast<std::size_t>(std::max(top[c], 0L))]);
+        if (!pressure_gradient_.empty()) pressure_gradient_.push_back(Vec3());
+        ++particles_added_;
+        changed = true;
+      }
+    } else {
+      std::sort(members.begin(), members.end(), [&](std::size_t a, std::size_t b) {
+        return particles_.position[a][up] > particles_.position[b][up];
+      });
+      const std::size_t removes = std::min<std::size_t>(static_cast<std::size_t>(-count), top.size());
+      std::vector<std::uint8_t> drop(particles_.size(), 0);
+      for (std::size_t k = 0; k < removes && k < members.size(); ++k) drop[members[k]] = 1;
+      std::vector<std::uint32_t> keep;
+      keep.reserve(particles_.size());
+      for (std::size_t i = 0; i < particles_.size(); ++i)
+        if (!drop[i]) keep.push_back(static_cast<std::uint32_t>(i));
+      particles_removed_ += static_cast<long>(particles_.size() - keep.size());
+      particles_.reorder(keep);
+      particles_.resize(keep.size());
+      const auto compact = [&keep](auto &field) {
+        if (field.empty()) return;
+        for (std::size_t k = 0; k < keep.size(); ++k) field[k] = field[keep[k]];
+        field.resize(keep.size());
+      };
+      compact(piezo_head_);
+      compact(hydraulic_gradient_);
+      compact(pressure_gradient_);
+      changed = true;
+    }
+  }
+  if (changed) locate_moving_walls();
 }
 
 StepReport FluidSolver::step(double dt) {
@@ -1056,6 +1244,7 @@ StepReport FluidSolver::step(double dt) {
       settings_.viscosity > 0.0 ? 0.125 * settings_.h() * settings_.h() / settings_.viscosity : 0.0;
   time_ += dt;
   ++steps_;
+  control_levels();
   last_ = report;
   return report;
 }

@@ -11,6 +11,7 @@ from conftest import ROOT, run_script
 SHORT = {
     "archimedes": {"t_end": 0.003},
     "dambreak": {"T_end": 0.02, "res": 20},
+    "seepage_block": {"t_end": 0.003},
     "settling": {"t_end": 0.003},
     "dambreak3d": {"n": 10, "steps": 2},
     "dambreak_porous": {"t_end": 0.002},

@@ -112,6 +112,12 @@ public:
   // the wall terms of the pressure gradient Eq. (29) on the water, the SPH form of Eq. (52).
   const std::vector<Vec3> &wall_forces(std::size_t block) const { return wall_blocks_[block].force; }
 
+  // Water level of each level-control zone after the last step (settings().levels order), and
+  // the particles the zones added and removed since the start.
+  const std::vector<double> &levels() const { return levels_; }
+  long particles_added() const { return particles_added_; }
+  long particles_removed() const { return particles_removed_; }
+
   // Piezo head Eq. (56) and hydraulic gradient Eq. (57) of each particle, from the last step
   // (computed when the scene is porous or compute_head() is called).
   const std::vector<double> &piezo_head() const { return piezo_head_; }
@@ -162,6 +168,12 @@ private:
   void couple_grains();
   void sum_wall_forces();
   void keep_off_moving_walls(double dt);
+  bool variable_smoothing() const;
+  double own_W(std::size_t i, double r) const;
+  void compute_smoothing();
+  int up_axis() const;
+  double measure_level(const LevelZone &zone, std::vector<std::size_t> *members) const;
+  void control_levels();
 
   FluidSettings settings_;
   CubicSplineKernel kernel_;
@@ -199,6 +211,9 @@ private:
     std::vector<Vec3> force;
   };
   std::vector<WallBlock> wall_blocks_;
+  std::vector<double> levels_;
+  std::vector<double> smoothing_; // h_i of each particle (porous scenes, smoothing_follows_volume)
+  long particles_added_ = 0, particles_removed_ = 0;
   bool solids_moved_ = false; // solid_bins_ must be rebuilt
   bool prepared_ = false;
   std::vector<double> piezo_head_;

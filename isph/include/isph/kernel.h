@@ -41,6 +41,28 @@ public:
 
   Vec3 gradient(const Vec3 &r_ij, double r) const { return r_ij * gradient_factor(r); }
 
+  // The same kernel with another smoothing length h (a pair's h_ij, see Neighbourhood).
+  double value(double r, double h) const {
+    const double scale = h_ / h, q = r / h;
+    const double sigma = sigma_ * (dimension_ == 3 ? scale * scale * scale : scale * scale);
+    if (q < 1.0) return sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q);
+    if (q < 2.0) {
+      const double t = 2.0 - q;
+      return sigma * 0.25 * t * t * t;
+    }
+    return 0.0;
+  }
+  double gradient_factor(double r, double h) const {
+    const double scale = h_ / h, q = r / h, inv_h = 1.0 / h;
+    const double sigma = sigma_ * (dimension_ == 3 ? scale * scale * scale : scale * scale);
+    if (q < 1.0) return sigma * inv_h * inv_h * (3.0 - 2.25 * q);
+    if (q < 2.0) {
+      const double t = 2.0 - q;
+      return sigma * inv_h * 0.75 * t * t / r;
+    }
+    return 0.0;
+  }
+
 private:
   int dimension_;
   double h_, inv_h_, sigma_;

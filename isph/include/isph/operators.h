@@ -29,6 +29,23 @@ struct Neighbourhood {
   // porosity of the medium next to it: the wall stands in for that medium, so it fills a kernel
   // as water in that medium would.
   const std::vector<double> *porosity = nullptr;
+  // When set, each particle's own smoothing length h_i; a pair uses h_ij = (h_i + h_j) / 2, so
+  // every pair term stays symmetric. Unset: the kernel's h for every pair.
+  const std::vector<double> *smoothing = nullptr;
+
+  double h(std::size_t i, std::size_t j) const {
+    return smoothing ? 0.5 * ((*smoothing)[i] + (*smoothing)[j]) : kernel.h();
+  }
+  // W(r_ij, h_ij) and grad W(r_ij, h_ij) (with respect to x_i, pointing from i to j).
+  double W(std::size_t i, std::size_t j, double r) const {
+    return smoothing ? kernel.value(r, h(i, j)) : kernel.value(r);
+  }
+  double gradient_factor(std::size_t i, std::size_t j, double r) const {
+    return smoothing ? kernel.gradient_factor(r, h(i, j)) : kernel.gradient_factor(r);
+  }
+  Vec3 grad_W(std::size_t i, std::size_t j, const Vec3 &r_ij) const {
+    return r_ij * gradient_factor(i, j, norm(r_ij));
+  }
 
   double mass(std::size_t /*i*/, std::size_t j) const {
     if (porosity && particles.kind[j] != Kind::fluid) return particles.mass[j] * (*porosity)[j];
@@ -48,7 +65,7 @@ T interpolate(const Neighbourhood &nb, std::size_t i, Density density, Value val
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += value(j) * (nb.mass(i, j) / density(j) * nb.kernel.value(norm(r)));
+    sum += value(j) * (nb.mass(i, j) / density(j) * nb.W(i, j, norm(r)));
   }
   return sum;
 }
@@ -61,7 +78,7 @@ double divergence(const Neighbourhood &nb, std::size_t i, Density density, Value
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += nb.mass(i, j) * dot(value(j) - phi_i, nb.kernel.gradient(r, norm(r)));
+    sum += nb.mass(i, j) * dot(value(j) - phi_i, nb.grad_W(i, j, r));
   }
   return sum / density(i);
 }
@@ -74,7 +91,7 @@ Vec3 gradient(const Neighbourhood &nb, std::size_t i, Density density, Value val
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += nb.kernel.gradient(r, norm(r)) * (nb.mass(i, j) * (value(j) - phi_i));
+    sum += nb.grad_W(i, j, r) * (nb.mass(i, j) * (value(j) - phi_i));
   }
   return sum / density(i);
 }
@@ -94,7 +111,7 @@ bool gradient_corrected(const Neighbourhood &nb, std::size_t i, Density density,
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
     const double volume = nb.mass(i, j) / density(j);
-    const Vec3 g = nb.kernel.gradient(r, norm(r)) * volume;
+    const Vec3 g = nb.grad_W(i, j, r) * volume;
     sum += g * (value(j) - phi_i);
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) B[a][b] += g[a] * r[b];
@@ -113,17 +130,17 @@ Vec3 gradient_symmetric(const Neighbourhood &nb, std::size_t i, Density density,
     const auto j = nb.list[k];
     const double rho_j = density(j);
     const Vec3 r = nb.r_ij(i, j);
-    sum += nb.kernel.gradient(r, norm(r)) *
+    sum += nb.grad_W(i, j, r) *
            (nb.mass(i, j) * (value(j) / (rho_j * rho_j) + term_i));
   }
   return sum * rho_i;
 }
 
 // The pair coefficient of Eq. (21): m_j (rho_i + rho_j)/(rho_i rho_j) (r_ij . grad W)/(r^2 + eta^2)
-inline double laplacian_coefficient(const Neighbourhood &nb, const Vec3 &r, double mass_j,
-                                    double rho_i, double rho_j) {
+inline double laplacian_coefficient(const Neighbourhood &nb, std::size_t i, std::size_t j,
+                                    const Vec3 &r, double mass_j, double rho_i, double rho_j) {
   const double r2 = norm2(r);
-  const double r_dot_grad = r2 * nb.kernel.gradient_factor(std::sqrt(r2));
+  const double r_dot_grad = r2 * nb.gradient_factor(i, j, std::sqrt(r2));
   return mass_j * (rho_i + rho_j) / (rho_i * rho_j) * r_dot_grad / (r2 + nb.eta2);
 }
 
@@ -136,7 +153,7 @@ T laplacian(const Neighbourhood &nb, std::size_t i, Density density, Value value
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += (value(j) - phi_i) * laplacian_coefficient(nb, r, nb.mass(i, j), rho_i, density(j));
+    sum += (value(j) - phi_i) * laplacian_coefficient(nb, i, j, r, nb.mass(i, j), rho_i, density(j));
   }
   return sum;
 }
@@ -154,7 +171,7 @@ double divergence_volume(const Neighbourhood &nb, std::size_t i, Density density
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += nb.mass(i, j) / density(j) * dot(value(j) - phi_i, nb.kernel.gradient(r, norm(r)));
+    sum += nb.mass(i, j) / density(j) * dot(value(j) - phi_i, nb.grad_W(i, j, r));
   }
   return sum;
 }
@@ -167,15 +184,16 @@ Vec3 gradient_symmetric_volume(const Neighbourhood &nb, std::size_t i, Density d
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += nb.kernel.gradient(r, norm(r)) * (nb.mass(i, j) / density(j) * (value(j) + phi_i));
+    sum += nb.grad_W(i, j, r) * (nb.mass(i, j) / density(j) * (value(j) + phi_i));
   }
   return sum;
 }
 
 // The pair coefficient 2 V_j (r_ij . grad W) / (r^2 + eta^2)   (Eq. (21), (27))
-inline double laplacian_volume_coefficient(const Neighbourhood &nb, const Vec3 &r, double volume_j) {
+inline double laplacian_volume_coefficient(const Neighbourhood &nb, std::size_t i, std::size_t j,
+                                           const Vec3 &r, double volume_j) {
   const double r2 = norm2(r);
-  return 2.0 * volume_j * r2 * nb.kernel.gradient_factor(std::sqrt(r2)) / (r2 + nb.eta2);
+  return 2.0 * volume_j * r2 * nb.gradient_factor(i, j, std::sqrt(r2)) / (r2 + nb.eta2);
 }
 
 // sum_j coefficient_ij (phi_j - phi_i)
@@ -186,17 +204,17 @@ T laplacian_volume(const Neighbourhood &nb, std::size_t i, Density density, Valu
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += (value(j) - phi_i) * laplacian_volume_coefficient(nb, r, nb.mass(i, j) / density(j));
+    sum += (value(j) - phi_i) * laplacian_volume_coefficient(nb, i, j, r, nb.mass(i, j) / density(j));
   }
   return sum;
 }
 
 // Summation density with the particle's own contribution: sum_j m_j W_ij + m_i W(0).
 inline double summation_density(const Neighbourhood &nb, std::size_t i) {
-  double sum = nb.particles.mass[i] * nb.kernel.value(0.0);
+  double sum = nb.particles.mass[i] * nb.W(i, i, 0.0);
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
-    sum += nb.mass(i, j) * nb.kernel.value(norm(nb.r_ij(i, j)));
+    sum += nb.mass(i, j) * nb.W(i, j, norm(nb.r_ij(i, j)));
   }
   return sum;
 }

@@ -5,8 +5,11 @@
 #include "isph/pressure_solver.h"
 #include "isph/vec3.h"
 
+#include <algorithm>
 #include <array>
+#include <limits>
 #include <string>
+#include <vector>
 
 namespace isph {
 
@@ -19,10 +22,28 @@ enum class TimeStepCheck { off, warn, error };
 // or the same with the kernel-gradient correction of Bonet & Lok (paper ref. [52]).
 enum class GradientForm { symmetric, difference, corrected };
 
+// A level-control zone, an inflow or outflow buffer: the open water between lo and hi along the
+// horizontal axis `axis` (across its whole width, from the floor up) is held at the level
+// level + rate t (until it reaches level_max), measured along -g from the box's floor, by adding water
+// particles on its surface when it is low and removing the highest ones when it is high.
+struct LevelZone {
+  int axis = 0;
+  double lo = 0.0, hi = 0.0;
+  double level = 0.0, rate = 0.0;
+  double level_max = std::numeric_limits<double>::infinity(); // the end level (a floor if rate < 0)
+  double target(double time) const {
+    const double z = level + rate * time;
+    return rate >= 0.0 ? std::min(z, level_max) : std::max(z, level_max);
+  }
+};
+
 struct FluidSettings {
   int dimension = 3;            // 2: the x-y plane (as LIGGGHTS 'dimension 2'); 3
   double spacing = 0.0;         // r0, initial particle distance
   double smoothing_ratio = 1.2; // h / r0 (paper: 1.2), r_e = 2h
+  // Porous scenes: each particle's h follows its apparent volume, h_i = (h/r0) V_hat_i^(1/d)
+  // (FluidSolver::compute_smoothing); false: h everywhere.
+  bool smoothing_follows_volume = true;
   double density = 1.0;         // rho_f
   double viscosity = 0.0;       // nu_f, kinematic
   double gamma = 0.01;          // relaxation coefficient of Eq. (31)
@@ -57,6 +78,7 @@ struct FluidSettings {
   double beta = 0.5;
   double porosity_min = 0.2;    // floor of the fluid porosity from Eq. (32)
   double head_datum = 0.0;      // height (along -g) where the piezo head Eq. (56) is zero
+  std::vector<LevelZone> levels; // water levels held by adding and removing particles
 
   double h() const { return smoothing_ratio * spacing; }
   Vec3 body_force() const { return gravity - mean_pressure_gradient / density; }

@@ -480,7 +480,7 @@ TEST(Operators, LaplacianOfQuadraticFieldJitteredLattice) {
         for (auto k = cloud.list.begin(i); k < cloud.list.end(i); ++k) {
           const auto j = cloud.list[k];
           const Vec3 r = nb.r_ij(i, j);
-          odd += r * isph::laplacian_coefficient(nb, r, cloud.particles.mass[j], rho, rho);
+          odd += r * isph::laplacian_coefficient(nb, i, j, r, cloud.particles.mass[j], rho, rho);
         }
         worst_local = std::max(worst_local, e_local);
         worst_global = std::max(worst_global, e_global);
