@@ -136,16 +136,16 @@ def test_pressure_drop_below_onset(runs):
         assert abs(r["drop"] / r["bulk"] - 1) < bias + 0.03
         assert bias < 0.25  # the smoothing must stay a correction, not the answer
         # The floor carries what the water does not: W' - A drop (2 %: the buoyancy's kernel
-        # average of the corrected pressure gradient, measured 0.3 %)
+        # average of the corrected pressure gradient, measured up to 0.7 %)
         assert abs(r["floor"] - (BUOYANT_WEIGHT - AREA * r["drop"])) < 0.02 * BUOYANT_WEIGHT
         assert r["ceiling"] == 0.0  # the bed has not lifted
 
 
 def test_above_onset(runs):
     for r in [r for r in runs if r["i0"] > I_ONSET]:
-        # the floor carries almost nothing: 6 % of W' is the bottom layer, which sees the bed's
-        # smoothed edge and so less drag than its buoyant weight (README)
-        assert r["floor"] < 0.06 * BUOYANT_WEIGHT
+        # the floor carries almost nothing: less than half the bottom layer's buoyant weight
+        # (that layer sees the bed's smoothed edge, less drag than its weight, and stays down)
+        assert r["floor"] < 0.5 * BUOYANT_WEIGHT / LAYERS
         # what the bed's weight holds levels off at W': the water's push A drop less what the
         # ceiling takes (F_ceiling < 0), with the floor's share; 3 %: as the drop's bound
         held = AREA * r["drop"] + r["ceiling"]
@@ -197,3 +197,25 @@ def wen_yu_umf():
     c1, c2 = value[("WenYu_Umf", "C1")], value[("WenYu_Umf", "C2")]
     archimedes = D**3 * RHO * (RHO_S - RHO) * G / (RHO * NU) ** 2
     return (math.sqrt(c1**2 + c2 * archimedes) - c1) * NU / D
+
+
+@pytest.mark.full
+def test_water_below_onset(isphdem, tmp_path):
+    """The same bed in water (nu = 0.01, U ~ 5 cm/s at half the onset): fails today. Once the
+    fluid particles have moved about r0 across the bed's edges, where Eq. (32)'s porosity drops
+    from 1 to 0.48 within a kernel support, their fixed mass no longer matches the apparent
+    density there; at gamma = 0.01 the probes jump by ~3e4 dyn/cm2 from 0.25 s and the bed
+    starts to move (a fixed porous zone without grains fails the same way)."""
+    i0 = 0.5 * I_ONSET
+    run_script(isphdem, CASE, tmp_path, variables={
+        "inputs": INPUTS, "i0": f"{i0:.6g}", "nu": 0.01, "t_end": 0.6, "out": "out",
+        "output_every": 0})
+    t = read_thermo(tmp_path / "log.run")
+    late = t["Time"] >= 0.5  # ~6 relaxation times Lz/(L_bed (a + 2 b U)) = 0.06 s
+    drop = t["water[11"][late] - t["water[12"][late] - RHO * G * (Z_ABOVE - Z_BELOW)
+    print(f"\nwater: drop {drop.min():.1f}..{drop.max():.1f} dyn/cm2 (drive "
+          f"{RHO * G * i0 * LZ:.1f}), bed speed up to {np.abs(t['vbed']).max():.3f} cm/s, "
+          f"max water speed {t['water[4]'].max():.1f} cm/s")
+    # the same bounds as in viscous fluid: steady drop, bed at rest on the floor
+    assert np.ptp(drop) < 0.01 * RHO * G * i0 * LZ
+    assert np.abs(t["vbed"][t["Time"] >= 0.1]).max() < 0.01
