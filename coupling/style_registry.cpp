@@ -10,6 +10,7 @@
 #include "fix_isph_fluid.h"
 #include "fix_isph_porous.h"
 #include "fix_isph_wall.h"
+#include "fix_terzaghi_density.h"
 
 #include "comm.h"
 #include "error.h"
@@ -67,6 +68,7 @@ void register_styles(LAMMPS_NS::LAMMPS *lmp) {
   register_fix_style(lmp, "isph/fluid", &create<FixIsphFluid>);   // styles/fix_isph_fluid.{h,cpp}
   register_fix_style(lmp, "isph/porous", &create<FixIsphPorous>); // styles/fix_isph_porous.{h,cpp}
   register_fix_style(lmp, "isph/wall", &create<FixIsphWall>);     // styles/fix_isph_wall.{h,cpp}
+  register_fix_style(lmp, "terzaghi/density", &create<FixTerzaghiDensity>); // styles/fix_terzaghi_density.{h,cpp}
 
   register_fix_style(lmp, "multisphere", &create_serial_multisphere<LAMMPS_NS::FixMultisphere>);
   register_fix_style(lmp, "multisphere/nointegration",

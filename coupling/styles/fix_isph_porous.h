@@ -39,6 +39,8 @@ public:
   const isph::GrainCoupling &coupling() const { return coupling_; }
   // Index of atom ID `tag` in coupling(), or -1 when the fluid has not seen it yet.
   long grain_of(int tag) const;
+  // The 'fluid' keyword's fix ID (empty: the only isph/fluid), for fixes that act on this one.
+  const std::string &fluid_id() const { return fluid_id_; }
 
   struct KeywordDoc {
     const char *name, *form, *default_value, *meaning;

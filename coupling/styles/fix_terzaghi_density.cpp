@@ -1,0 +1,546 @@
+#include "fix_terzaghi_density.h"
+
+#include "fix_isph_fluid.h"
+#include "fix_isph_porous.h"
+
+#include "isph/fluid_solver.h"
+#include "isph/neighbours.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "fix_multisphere.h"
+#include "group.h"
+#include "memory.h"
+#include "modify.h"
+#include "update.h"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+using namespace LAMMPS_NS;
+
+namespace isphdem {
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+const char *const prefix = "fix terzaghi/density: ";
+
+// Thermo outputs f_ID[1..8].
+enum Global {
+  g_piping = 1,     // spheres in Omega_m^piping after the last fluid step
+  g_mass_lost,      // sum over spheres of V_s (rho_s0 - rho_s), since the start
+  g_first_time,     // simulation time of the first piping (-1 before)
+  g_first_x, g_first_y, g_first_z, // where it happened (the most critical sphere of that step)
+  g_ever_piped,     // spheres that have piped at least once
+  g_margin,         // max over wet spheres of (-i_s . n_s) / i_c: piping where it reaches 1
+  g_count = g_margin
+};
+
+// Per-atom columns f_ID[1..11].
+enum Column {
+  c_gradient = 0, // i_s (3), Eq. (58)
+  c_normal = 3,   // n_s (3) used in Eq. (61)
+  c_outflow = 6,  // -i_s . n_s
+  c_critical,     // i_c, Eq. (59)
+  c_piping,       // 1 when Eq. (61) holds after the last fluid step
+  c_density,      // rho_s
+  c_has_piped,    // 1 once the sphere has piped
+};
+
+// The porous fix's spheres as every rank needs them, sorted by atom ID: the order of the fluid's
+// grains (fix isph/porous hands them over in this order, atom_exchange.h).
+struct Spheres {
+  std::vector<int> tag;
+  std::vector<isph::Vec3> position;
+  std::vector<double> radius, density;
+  std::vector<bool> in_group; // in this fix's group
+  std::size_t size() const { return tag.size(); }
+};
+
+Spheres gather_spheres(LAMMPS *lmp, int porous_bit, int group_bit) {
+  Atom *atom = lmp->atom;
+  constexpr int width = 7; // tag, x, radius, in group, density
+  std::vector<double> mine;
+  for (int i = 0; i < atom->nlocal; ++i) {
+    if (!(atom->mask[i] & porous_bit)) continue;
+    mine.insert(mine.end(), {static_cast<double>(atom->tag[i]), atom->x[i][0], atom->x[i][1],
+                             atom->x[i][2], atom->radius[i],
+                             (atom->mask[i] & group_bit) ? 1.0 : 0.0, atom->density[i]});
+  }
+  int nprocs = 1;
+  MPI_Comm_size(lmp->world, &nprocs);
+  int count = static_cast<int>(mine.size());
+  std::vector<int> counts(nprocs), offsets(nprocs, 0);
+  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, lmp->world);
+  std::partial_sum(counts.begin(), counts.end() - 1, offsets.begin() + 1);
+  std::vector<double> all(static_cast<std::size_t>(offsets.back() + counts.back()));
+  MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), offsets.data(),
+                 MPI_DOUBLE, lmp->world);
+  const std::size_t n = all.size() / width;
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return all[a * width] < all[b * width]; });
+  Spheres s;
+  for (std::size_t k : order) {
+    const double *row = &all[k * width];
+    s.tag.push_back(static_cast<int>(row[0]));
+    s.position.emplace_back(row[1], row[2], row[3]);
+    s.radius.push_back(row[4]);
+    s.in_group.push_back(row[5] != 0.0);
+    s.density.push_back(row[6]);
+  }
+  return s;
+}
+
+double sphere_volume(double r) { return 4.0 / 3.0 * pi * r * r * r; }
+
+// "value" as a number, or nothing.
+bool parse_number(const std::string &text, double &out) {
+  char *end = nullptr;
+  out = std::strtod(text.c_str(), &end);
+  return end != text.c_str() && *end == '\0' && std::isfinite(out);
+}
+
+} // namespace
+
+const std::vector<FixTerzaghiDensity::KeywordDoc> &FixTerzaghiDensity::keyword_table() {
+  static const std::vector<KeywordDoc> table = {
+      {"Gs", "value", "rho_s0 / rho_f of each sphere",
+       "specific gravity G_s of the grains in Eq. (59), > 1"},
+      {"rho_min", "value", "1.1 rho_f",
+       "density of a piped sphere at eps_s >= eps_susp, Eq. (64) (density; paper: 1.1 g/cm3)"},
+      {"eps_ave", "value", "0.493",
+       "porosity below which a piped sphere keeps rho_s0, Eq. (64); 0 < eps_ave < eps_susp"},
+      {"eps_susp", "value", "0.80",
+       "porosity above which a piped sphere has rho_min, Eq. (64); eps_ave < eps_susp <= 1"},
+      {"porous", "fix-ID", "the only isph/porous", "the fix isph/porous whose spheres may pipe"},
+      {"sign", "outward|absolute", "outward",
+       "Eq. (61): -i_s.n_s >= i_c (seepage out of the bed) or |i_s.n_s| >= i_c (as printed)"},
+      {"resultant", "value", "0.15",
+       "Eq. (62) normal defined where |sum V grad W| / sum V |grad W| >= value, else up; [0, 1]"},
+  };
+  return table;
+}
+
+FixTerzaghiDensity::FixTerzaghiDensity(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg) {
+  auto fail = [&](const std::string &message) {
+    error->all(FLERR, (std::string(prefix) + message).c_str());
+  };
+  for (int k = 3; k < narg; ++k) {
+    const std::string key = arg[k];
+    const KeywordDoc *doc = nullptr;
+    for (const auto &d : keyword_table())
+      if (key == d.name) doc = &d;
+    if (!doc) {
+      std::string known;
+      for (const auto &d : keyword_table()) known += std::string(" ") + d.name;
+      fail("unknown keyword '" + key + "' (known:" + known + ")");
+    }
+    if (k + 1 >= narg) fail("keyword '" + key + "' expects " + doc->form);
+    const std::string text = arg[++k];
+    double x = 0.0;
+    auto number = [&](bool ok, const char *range) {
+      if (!ok) fail("keyword '" + key + "' expects a number " + range + ", got '" + text + "'");
+      return x;
+    };
+    if (key == "Gs") {
+      gs_ = number(parse_number(text, x) && x > 1.0, "> 1");
+    } else if (key == "rho_min") {
+      rho_min_ = number(parse_number(text, x) && x > 0.0, "> 0");
+    } else if (key == "eps_ave") {
+      eps_ave_ = number(parse_number(text, x) && x > 0.0 && x < 1.0, "in (0, 1)");
+    } else if (key == "eps_susp") {
+      eps_susp_ = number(parse_number(text, x) && x > 0.0 && x <= 1.0, "in (0, 1]");
+    } else if (key == "porous") {
+      porous_id_ = text;
+    } else if (key == "sign") {
+      if (text == "outward") sign_ = isph::PipingSign::outward;
+      else if (text == "absolute") sign_ = isph::PipingSign::absolute;
+      else fail("keyword 'sign' expects outward|absolute, got '" + text + "'");
+    } else if (key == "resultant") {
+      min_resultant_ = number(parse_number(text, x) && x >= 0.0 && x <= 1.0, "in [0, 1]");
+    }
+  }
+  if (!(eps_ave_ < eps_susp_)) // Eq. (64) needs a non-empty band
+    fail("eps_ave (" + std::to_string(eps_ave_) + ") must be below eps_susp (" +
+         std::to_string(eps_susp_) + "), Eq. (64)");
+  if (!atom->radius_flag || !atom->rmass_flag || !atom->density_flag)
+    fail("the spheres need a radius, a mass and a density (atom_style granular or sphere)");
+  vector_flag = 1;
+  size_vector = g_count;
+  global_freq = 1;
+  extvector = 0;
+  peratom_flag = 1;
+  size_peratom_cols = columns_;
+  peratom_freq = 1;
+}
+
+FixTerzaghiDensity::~FixTerzaghiDensity() {
+  // Leave the fluid's list only if the fluid fix is still the one we joined (it may be gone).
+  if (fluid_) {
+    const int f = modify->find_fix(fluid_id_.c_str());
+    if (f >= 0 && modify->fix[f] == static_cast<Fix *>(fluid_)) fluid_->remove_coupler(this);
+  }
+  memory->destroy(array_atom);
+}
+
+int FixTerzaghiDensity::setmask() { return FixConst::END_OF_STEP; }
+
+void FixTerzaghiDensity::resolve_porous() {
+  porous_ = nullptr;
+  int count = 0;
+  for (int f = 0; f < modify->nfix; ++f) {
+    if (std::strcmp(modify->fix[f]->style, "isph/porous") != 0) continue;
+    if (!porous_id_.empty() && porous_id_ != modify->fix[f]->id) continue;
+    porous_ = static_cast<FixIsphPorous *>(modify->fix[f]);
+    ++count;
+  }
+  const std::string p = prefix;
+  if (count == 0)
+    error->all(FLERR, (p + (porous_id_.empty()
+                                ? "needs a fix isph/porous (the spheres that may pipe) defined "
+                                  "before the run"
+                                : "no fix isph/porous with ID '" + porous_id_ + "'"))
+                          .c_str());
+  if (count > 1)
+    error->all(FLERR, (p + "several fix isph/porous: name one with 'porous ID'").c_str());
+}
+
+// A rigid body's mass is its own (fix rigid, fix multisphere keep body masses and inertia):
+// changing its atoms' rmass would leave it inconsistent, so such atoms are refused.
+void FixTerzaghiDensity::check_rigid_bodies() {
+  for (int f = 0; f < modify->nfix; ++f) {
+    Fix *other = modify->fix[f];
+    const bool multisphere = std::strncmp(other->style, "multisphere", 11) == 0;
+    if (!(other->rigid_flag || multisphere || std::strncmp(other->style, "rigid", 5) == 0))
+      continue;
+    long mine = 0;
+    for (int i = 0; i < atom->nlocal; ++i) {
+      if (!(atom->mask[i] & groupbit) || !(atom->mask[i] & other->groupbit)) continue;
+      if (multisphere && static_cast<FixMultisphere *>(other)->belongs_to(i) < 0) continue;
+      ++mine;
+    }
+    long total = 0;
+    MPI_Allreduce(&mine, &total, 1, MPI_LONG, MPI_SUM, world);
+    if (total > 0)
+      error->all(FLERR, (std::string(prefix) + std::to_string(total) + " atom(s) of group '" +
+                         group->names[igroup] + "' belong to rigid bodies of fix " + other->id +
+                         " (" + other->style + "), whose mass would not follow the density: "
+                         "leave them out of the group")
+                            .c_str());
+  }
+}
+
+void FixTerzaghiDensity::init() {
+  resolve_porous();
+  fluid_ = find_fluid(lmp, porous_->fluid_id(), "terzaghi/density");
+  fluid_->add_coupler(this);
+  fluid_id_ = fluid_->id;
+  const auto &s = fluid_->solver().settings();
+  rho_f_ = s.density;
+  if (!(isph::norm(s.gravity) > 0.0))
+    error->all(FLERR, (std::string(prefix) + "the fluid has no gravity: Eq. (56)-(61) need the "
+                                             "direction up = -g/|g|")
+                          .c_str());
+  if (rho_min_ == 0.0) rho_min_ = 1.1 * rho_f_; // default: the paper's 1.1 g/cm3 in water of 1
+  // Every sphere of the group must be a sphere of the porous fix.
+  long outside = 0;
+  for (int i = 0; i < atom->nlocal; ++i)
+    if ((atom->mask[i] & groupbit) && !(atom->mask[i] & porous_->groupbit)) ++outside;
+  long total = 0;
+  MPI_Allreduce(&outside, &total, 1, MPI_LONG, MPI_SUM, world);
+  if (total > 0)
+    error->all(FLERR, (std::string(prefix) + std::to_string(total) + " atom(s) of group '" +
+                       group->names[igroup] + "' are not in the group of fix isph/porous " +
+                       porous_->id)
+                          .c_str());
+  check_rigid_bodies();
+}
+
+void FixTerzaghiDensity::setup(int) {
+  // Record rho_s0 of the spheres (first run) and check the settings against them.
+  const Spheres all = gather_spheres(lmp, porous_->groupbit, groupbit);
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    if (!all.in_group[k] || spheres_.count(all.tag[k])) continue;
+    Sphere s;
+    s.rho0 = all.density[k];
+    s.state.density = s.rho0;
+    spheres_[all.tag[k]] = s;
+  }
+  for (std::size_t k = 0; k < all.size(); ++k) { // by atom ID: the lowest offender is named
+    if (!all.in_group[k]) continue;
+    const int tag = all.tag[k];
+    const double rho0 = spheres_[tag].rho0;
+    char message[320];
+    if (!(rho_min_ < rho0)) {
+      std::snprintf(message, sizeof message,
+                    "%srho_min %g must be below the initial density %g of atom %d (Eq. (64) "
+                    "only lowers the density)",
+                    prefix, rho_min_, rho0, tag);
+      error->all(FLERR, message);
+    }
+    if (gs_ == 0.0 && !(rho0 > rho_f_)) {
+      std::snprintf(message, sizeof message,
+                    "%satom %d is not heavier than the fluid (density %g, rho_f %g): G_s = "
+                    "rho_s0/rho_f must be > 1; set 'Gs'",
+                    prefix, tag, rho0, rho_f_);
+      error->all(FLERR, message);
+    }
+  }
+  if (!reported_) report_settings();
+  reported_ = true;
+  refresh_atom_array();
+}
+
+void FixTerzaghiDensity::report_settings() {
+  const auto &s = fluid_->solver().settings();
+  const isph::Vec3 up = s.gravity * (-1.0 / isph::norm(s.gravity));
+  double rho0_lo = 0.0, rho0_hi = 0.0;
+  bool first = true;
+  for (const auto &entry : spheres_) {
+    const double r = entry.second.rho0;
+    rho0_lo = first ? r : std::min(rho0_lo, r);
+    rho0_hi = first ? r : std::max(rho0_hi, r);
+    first = false;
+  }
+  std::ostringstream out;
+  out << "fix terzaghi/density resolved settings:\n"
+      << "  spheres: " << spheres_.size() << " of fix isph/porous " << porous_->id
+      << ", rho_s0 " << rho0_lo << (rho0_hi > rho0_lo ? " .. " + std::to_string(rho0_hi) : "")
+      << ", rho_f " << rho_f_ << "\n"
+      << "  G_s " << (gs_ > 0.0 ? std::to_string(gs_) : std::string("rho_s0/rho_f per sphere"))
+      << "; i_c = (G_s - 1)/(1 + e) at eps_s, Eq. (59)";
+  if (!spheres_.empty()) {
+    const double gs = gs_ > 0.0 ? gs_ : rho0_lo / rho_f_;
+    out << " (" << isph::critical_gradient(gs, eps_ave_) << " at eps_s = eps_ave)";
+  }
+  out << "\n"
+      << "  piping test Eq. (61) " << (sign_ == isph::PipingSign::outward ? "outward" : "absolute")
+      << ", normal Eq. (62) with h " << s.h() << " where the resultant >= " << min_resultant_
+      << ", else up = (" << up.x << ", " << up.y << ", " << up.z << ")\n"
+      << "  density Eq. (64): rho_min " << rho_min_ << ", eps_ave " << eps_ave_ << ", eps_susp "
+      << eps_susp_ << "\n";
+  if (comm->me == 0) {
+    if (screen) fputs(out.str().c_str(), screen);
+    if (logfile) fputs(out.str().c_str(), logfile);
+  }
+}
+
+void FixTerzaghiDensity::before_fluid_step(isph::FluidSolver &) {}
+
+// Call order: the fluid fix calls before_fluid_step of every coupler, steps, then
+// after_fluid_step of every coupler, in the order they joined. This fix reads this step's
+// i_s and eps_s from the solver itself (grain_coupling()), not from fix isph/porous's copy, so it
+// sees this step's values whether it runs before or after the porous fix. The grains there are
+// the porous fix's group sorted by atom ID, gathered at this same DEM step (no atom has moved
+// since), which is the order gather_spheres() returns.
+void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
+  const isph::GrainCoupling &c = solver.grain_coupling();
+  const Spheres all = gather_spheres(lmp, porous_->groupbit, groupbit);
+  const std::size_t n = all.size();
+  if (c.porosity.size() != n || c.hydraulic_gradient.size() != n)
+    throw std::runtime_error(std::string(prefix) + "the fluid holds " +
+                             std::to_string(c.porosity.size()) + " grains, fix isph/porous " +
+                             porous_->id + " " + std::to_string(n) + " spheres");
+  for (std::size_t k = 0; k < n; ++k) { // spheres inserted since: rho_s0 is their density now
+    if (!all.in_group[k] || spheres_.count(all.tag[k])) continue;
+    if (!(rho_min_ < all.density[k]))
+      throw std::runtime_error(std::string(prefix) + "rho_min must be below the density of atom " +
+                               std::to_string(all.tag[k]));
+    Sphere s;
+    s.rho0 = all.density[k];
+    s.state.density = s.rho0;
+    spheres_[all.tag[k]] = s;
+  }
+
+  // The spheres plus their periodic images within r_e of the box (Eq. (62) takes x_j - x_i as
+  // given), with each one's volume and its piping flag from the start of the step (Eq. 63).
+  const isph::CubicSplineKernel &w = solver.kernel();
+  const double re = w.support();
+  std::vector<isph::Vec3> position(all.position);
+  std::vector<double> volume(n);
+  std::vector<bool> was_piping(n, false);
+  std::vector<std::uint8_t> active(n, 0);
+  for (std::size_t k = 0; k < n; ++k) {
+    volume[k] = sphere_volume(all.radius[k]);
+    if (all.in_group[k]) {
+      was_piping[k] = spheres_[all.tag[k]].state.piping;
+      active[k] = 1;
+    }
+  }
+  const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
+  for (int sx = -1; sx <= 1; ++sx)
+    for (int sy = -1; sy <= 1; ++sy)
+      for (int sz = -1; sz <= 1; ++sz) {
+        const int shift[3] = {sx, sy, sz};
+        bool skip = sx == 0 && sy == 0 && sz == 0;
+        for (int a = 0; a < 3; ++a) skip = skip || (shift[a] != 0 && !periodic[a]);
+        if (skip) continue;
+        for (std::size_t k = 0; k < n; ++k) {
+          isph::Vec3 x = all.position[k];
+          bool near = true;
+          for (int a = 0; a < 3; ++a) {
+            x[a] += shift[a] * domain->prd[a];
+            if (shift[a] != 0)
+              near = near && x[a] > domain->boxlo[a] - re && x[a] < domain->boxhi[a] + re;
+          }
+          if (!near) continue;
+          position.push_back(x);
+          volume.push_back(volume[k]);
+          was_piping.push_back(was_piping[k]);
+          active.push_back(0);
+        }
+      }
+  isph::Box box;
+  box.lo = box.hi = position.empty() ? isph::Vec3() : position.front();
+  for (const auto &x : position)
+    for (int a = 0; a < 3; ++a) {
+      box.lo[a] = std::min(box.lo[a], x[a]);
+      box.hi[a] = std::max(box.hi[a], x[a]);
+    }
+  isph::NeighbourList list;
+  if (!position.empty()) list.build(position, box, re, box.lo, box.hi, &active);
+  const isph::NeighbourQuery near = isph::candidates_from(list);
+
+  const auto &s = solver.settings();
+  const isph::Vec3 up = s.gravity * (-1.0 / isph::norm(s.gravity));
+  long piping = 0, ever = 0;
+  long newly = 0;
+  double margin = 0.0;
+  double worst = -1.0;
+  std::size_t worst_k = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!all.in_group[k]) continue;
+    Sphere &sp = spheres_[all.tag[k]];
+    const double eps = c.porosity[k];
+    sp.gradient = c.hydraulic_gradient[k]; // Eq. (58)
+    const isph::SurfaceNormal sn =
+        isph::surface_normal(k, position, volume, was_piping, w, near, min_resultant_);
+    sp.normal = sn.defined ? sn.normal : up; // Eq. (62); inside the bed Eq. (60)
+    sp.outflow = -isph::dot(sp.gradient, sp.normal);
+    const bool wet = eps < 1.0; // no water reaches the sphere: no seepage, no test
+    const double gs = gs_ > 0.0 ? gs_ : sp.rho0 / rho_f_;
+    sp.critical = wet ? isph::critical_gradient(gs, eps) : 0.0; // Eq. (59)
+    sp.state.piping = wet && isph::piping_criterion(sp.gradient, sp.normal, sp.critical, sign_);
+    if (wet) {
+      const double compared = sign_ == isph::PipingSign::absolute ? std::abs(sp.outflow) : sp.outflow;
+      margin = std::max(margin, compared / sp.critical);
+    }
+    if (sp.state.piping && !sp.state.has_piped) {
+      sp.state.has_piped = true;
+      ++newly;
+      const double ratio = std::abs(sp.outflow) / sp.critical;
+      if (ratio > worst) {
+        worst = ratio;
+        worst_k = k;
+      }
+    }
+    if (sp.state.has_piped) {
+      const isph::PipingDensityLaw law{sp.rho0, rho_min_, eps_ave_, eps_susp_};
+      const double rho = std::min(sp.state.density, isph::piped_density(law, eps)); // Eq. (64)
+      mass_lost_ += volume[k] * (sp.state.density - rho);
+      sp.state.density = rho;
+      ++ever;
+    }
+    if (sp.state.piping) ++piping;
+  }
+  piping_ = piping;
+  ever_piped_ = ever;
+  margin_ = margin;
+  if (newly > 0 && !first_seen_) {
+    first_seen_ = true;
+    first_time_ = update->get_cur_time();
+    first_position_ = all.position[worst_k];
+    const Sphere &sp = spheres_[all.tag[worst_k]];
+    char message[512];
+    std::snprintf(message, sizeof message,
+                  "fix terzaghi/density: first piping at time %g (step " BIGINT_FORMAT
+                  "): %ld sphere(s); most critical atom %d at %g %g %g: -i_s.n_s = %g, i_c = %g, "
+                  "eps_s = %g\n",
+                  first_time_, update->ntimestep, newly, all.tag[worst_k], first_position_.x,
+                  first_position_.y, first_position_.z, sp.outflow, sp.critical,
+                  c.porosity[worst_k]);
+    if (comm->me == 0) {
+      if (screen) fputs(message, screen);
+      if (logfile) fputs(message, logfile);
+    }
+  }
+  write_atoms();
+  refresh_atom_array();
+}
+
+// Density and mass of the piped spheres, on owned AND ghost atoms: LIGGGHTS forwards only
+// positions (and velocities) to ghosts every step, their rmass only when it rebuilds the
+// neighbour lists, and the pair style reads the ghost's rmass for the contact's effective mass.
+void FixTerzaghiDensity::write_atoms() {
+  const int total = atom->nlocal + atom->nghost;
+  for (int i = 0; i < total; ++i) {
+    if (!(atom->mask[i] & groupbit)) continue;
+    const auto it = spheres_.find(atom->tag[i]);
+    if (it == spheres_.end() || !it->second.state.has_piped) continue;
+    atom->density[i] = it->second.state.density;
+    atom->rmass[i] = it->second.state.density * sphere_volume(atom->radius[i]);
+  }
+}
+
+// The per-atom array follows the atoms (they migrate and get sorted between fluid steps).
+void FixTerzaghiDensity::end_of_step() { refresh_atom_array(); }
+
+void FixTerzaghiDensity::refresh_atom_array() {
+  if (atom->nmax > nmax_) {
+    nmax_ = atom->nmax;
+    memory->destroy(array_atom);
+    memory->create(array_atom, nmax_, columns_, "terzaghi/density:array_atom");
+  }
+  for (int i = 0; i < atom->nlocal; ++i) {
+    double *row = array_atom[i];
+    for (int col = 0; col < columns_; ++col) row[col] = 0.0;
+    if (!(atom->mask[i] & groupbit)) continue;
+    const auto it = spheres_.find(atom->tag[i]);
+    if (it == spheres_.end()) continue;
+    const Sphere &sp = it->second;
+    for (int a = 0; a < 3; ++a) {
+      row[c_gradient + a] = sp.gradient[a];
+      row[c_normal + a] = sp.normal[a];
+    }
+    row[c_outflow] = sp.outflow;
+    row[c_critical] = sp.critical;
+    row[c_piping] = sp.state.piping ? 1.0 : 0.0;
+    row[c_density] = sp.state.density;
+    row[c_has_piped] = sp.state.has_piped ? 1.0 : 0.0;
+  }
+}
+
+double FixTerzaghiDensity::compute_vector(int n) {
+  switch (n + 1) {
+  case g_piping: return static_cast<double>(piping_);
+  case g_mass_lost: return mass_lost_;
+  case g_first_time: return first_time_;
+  case g_first_x: return first_position_.x;
+  case g_first_y: return first_position_.y;
+  case g_first_z: return first_position_.z;
+  case g_ever_piped: return static_cast<double>(ever_piped_);
+  case g_margin: return margin_;
+  default: return 0.0;
+  }
+}
+
+double FixTerzaghiDensity::memory_usage() {
+  return static_cast<double>(nmax_) * columns_ * sizeof(double) +
+         static_cast<double>(spheres_.size()) * (sizeof(Sphere) + sizeof(int));
+}
+
+} // namespace isphdem

@@ -1,0 +1,128 @@
+"""fix terzaghi/density from input scripts: bad input is refused with a clear message, a piped
+sphere's density and mass change together (its radius does not), and the quick-sand scene gives
+the same thermo output on 1 and 2 ranks."""
+import math
+import sys
+
+import pytest
+
+from conftest import ROOT, run_script
+from test_fluid_script import thermo_lines
+
+sys.path.insert(0, str(ROOT / "scripts"))
+from thermo import read_thermo  # noqa: E402
+
+# One sphere (d = 0.5 cm, 2.63 g/cm3) held in a periodic column of water pushed upward by the mean
+# pressure gradient: in clear water i_s = (0, 0, -i0) with i0 = -Gz/(rho g) - 1 = 0.2, while the
+# lone sphere's porosity eps_s ~ 0.97 gives i_c = 1.63 (1 - eps_s) ~ 0.05 (Eq. 59): it pipes at
+# the first fluid step, and as eps_s > eps_susp its density drops to rho_min (Eq. 64).
+SCENE = """units cgs
+atom_style granular
+atom_modify map array sort 0 0
+boundary p p p
+communicate single cutoff 1.5 vel yes
+newton off
+region domain block 0 3 0 3 0 3
+create_box 1 domain
+create_atoms 1 single 1.25 1.25 1.25 units box
+create_atoms 1 single 0.25 0.25 0.25 units box
+set atom * diameter 0.5 density 2.63
+group one id 1
+pair_style gran model hooke/stiffness tangential history
+pair_coeff * *
+fix m_kn all property/global kn peratomtypepair 1 1e6
+fix m_kt all property/global kt peratomtypepair 1 1e6
+fix m_gn all property/global gamman peratomtypepair 1 1e3
+fix m_gt all property/global gammat peratomtypepair 1 1e3
+fix m_mu all property/global coefficientFriction peratomtypepair 1 0.5
+region water block INF INF INF INF INF INF units box
+{fluid}
+{porous}
+{extra}
+{coupling}
+variable m equal mass(all)
+compute rho all reduce sum f_pipe[10]
+compute rad all property/atom radius
+compute r all reduce sum c_rad
+thermo_style custom step v_m c_rho c_r f_pipe[1] f_pipe[2] f_pipe[3] f_pipe[4] f_pipe[7]
+thermo_modify norm no format float %.15g
+timestep 1e-3
+thermo 1
+run 3
+"""
+FLUID = ("fix water all isph/fluid spacing 0.5 rho 1 nu 0.01 gravity 0 0 -981 fill water "
+         "mean_pressure_gradient 0 0 -1177.2")
+POROUS = "fix grains all isph/porous"
+
+
+def run_scene(isphdem, tmp_path, coupling, porous=POROUS, fluid=FLUID, extra="", np=1):
+    script = tmp_path / "in.test"
+    script.write_text(SCENE.format(fluid=fluid, porous=porous, extra=extra, coupling=coupling))
+    return run_script(isphdem, script, tmp_path, np=np, check=False)
+
+
+@pytest.mark.parametrize("coupling, porous, extra, message", [
+    ("fix pipe all terzaghi/density colour blue", POROUS, "",
+     "fix terzaghi/density: unknown keyword 'colour' (known: Gs rho_min eps_ave eps_susp porous sign resultant)"),
+    ("fix pipe all terzaghi/density", "", "",
+     "fix terzaghi/density: needs a fix isph/porous (the spheres that may pipe) defined before the run"),
+    ("fix pipe all terzaghi/density porous other", POROUS, "",
+     "fix terzaghi/density: no fix isph/porous with ID 'other'"),
+    ("fix pipe all terzaghi/density Gs 0.9", POROUS, "",
+     "fix terzaghi/density: keyword 'Gs' expects a number > 1, got '0.9'"),
+    ("fix pipe all terzaghi/density Gs", POROUS, "",
+     "fix terzaghi/density: keyword 'Gs' expects value"),
+    ("fix pipe all terzaghi/density eps_ave 0.9", POROUS, "",
+     "fix terzaghi/density: eps_ave (0.900000) must be below eps_susp (0.800000), Eq. (64)"),
+    ("fix pipe all terzaghi/density eps_susp 1.5", POROUS, "",
+     "fix terzaghi/density: keyword 'eps_susp' expects a number in (0, 1], got '1.5'"),
+    ("fix pipe all terzaghi/density sign inward", POROUS, "",
+     "fix terzaghi/density: keyword 'sign' expects outward|absolute, got 'inward'"),
+    ("fix pipe all terzaghi/density resultant -1", POROUS, "",
+     "fix terzaghi/density: keyword 'resultant' expects a number in [0, 1], got '-1'"),
+    ("fix pipe all terzaghi/density rho_min 3.0", POROUS, "",
+     "fix terzaghi/density: rho_min 3 must be below the initial density 2.63 of atom 1"),
+    ("fix pipe all terzaghi/density", "fix grains one isph/porous", "",
+     "fix terzaghi/density: 1 atom(s) of group 'all' are not in the group of fix isph/porous grains"),
+    ("fix pipe all terzaghi/density", POROUS, "fix body all rigid single",
+     "fix terzaghi/density: 2 atom(s) of group 'all' belong to rigid bodies of fix body (rigid)"),
+])
+def test_bad_input_is_refused_with_a_clear_message(isphdem, tmp_path, coupling, porous, extra,
+                                                   message):
+    proc = run_scene(isphdem, tmp_path, coupling, porous=porous, extra=extra)
+    assert proc.returncode != 0
+    out = proc.stdout + proc.stderr
+    assert message in out, out[-2000:]
+
+
+def test_piped_sphere_loses_density_and_mass_together(isphdem, tmp_path):
+    proc = run_scene(isphdem, tmp_path, "fix pipe all terzaghi/density rho_min 1.1")
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    t = read_thermo(tmp_path / "log.run")
+    volume = math.pi / 6 * 0.5**3
+    assert t["pipe[1]"][0] == 0 and t["pipe[3]"][0] == -1  # nothing before the first fluid step
+    # after it: both spheres piped at once (eps_s > eps_susp: Eq. (64) gives rho_min)
+    assert t["pipe[1]"][-1] == 2 and t["pipe[7]"][-1] == 2
+    assert t["pipe[3]"][-1] == pytest.approx(1e-3)  # first piping at the first fluid step
+    assert t["rho"][-1] == pytest.approx(2 * 1.1, rel=1e-12)
+    assert t["m"][0] == pytest.approx(2 * 2.63 * volume, rel=1e-12)
+    assert t["m"][-1] == pytest.approx(2 * 1.1 * volume, rel=1e-12)  # rmass = rho 4/3 pi r^3
+    assert t["pipe[2]"][-1] == pytest.approx(2 * (2.63 - 1.1) * volume, rel=1e-12)  # mass lost
+    assert t["r"][-1] == pytest.approx(0.5, rel=1e-12)  # radii unchanged (2 x 0.25)
+    log = (tmp_path / "log.run").read_text(errors="replace")
+    assert "fix terzaghi/density: first piping at time 0.001 (step 1): 2 sphere(s)" in log
+
+
+def test_quicksand_same_on_one_and_two_ranks(isphdem, tmp_path):
+    case = ROOT / "cases" / "quicksand" / "in.quicksand"
+    logs = {}
+    for np in (1, 2):
+        cwd = tmp_path / f"np{np}"
+        cwd.mkdir()
+        run_script(isphdem, case, cwd, np=np,
+                   variables={"ratio": 1.3, "t_end": 0.01, "every": 10, "dt": 5e-4})
+        logs[np] = thermo_lines(cwd / "log.run")
+    assert len(logs[1]) > 3
+    assert any("first piping" in line for line in logs[1])
+    # spheres gathered and sorted by atom ID on every rank: the same verdicts to the last digit
+    assert logs[1] == logs[2]
