@@ -174,9 +174,12 @@ FixTerzaghiDensity::FixTerzaghiDensity(LAMMPS *lmp, int narg, char **arg) : Fix(
       min_resultant_ = number(parse_number(text, x) && x >= 0.0 && x <= 1.0, "in [0, 1]");
     }
   }
-  if (!(eps_ave_ < eps_susp_)) // Eq. (64) needs a non-empty band
-    fail("eps_ave (" + std::to_string(eps_ave_) + ") must be below eps_susp (" +
-         std::to_string(eps_susp_) + "), Eq. (64)");
+  if (!(eps_ave_ < eps_susp_)) { // Eq. (64) needs a non-empty band
+    char message[160];
+    std::snprintf(message, sizeof message, "eps_ave (%g) must be below eps_susp (%g), Eq. (64)",
+                  eps_ave_, eps_susp_);
+    fail(message);
+  }
   if (!atom->radius_flag || !atom->rmass_flag || !atom->density_flag)
     fail("the spheres need a radius, a mass and a density (atom_style granular or sphere)");
   vector_flag = 1;
@@ -436,7 +439,8 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
     sp.critical = wet ? isph::critical_gradient(gs, eps) : 0.0; // Eq. (59)
     sp.state.piping = wet && isph::piping_criterion(sp.gradient, sp.normal, sp.critical, sign_);
     if (wet) {
-      const double compared = sign_ == isph::PipingSign::absolute ? std::abs(sp.outflow) : sp.outflow;
+      const double compared =
+          sign_ == isph::PipingSign::absolute ? std::abs(sp.outflow) : sp.outflow;
       margin = std::max(margin, compared / sp.critical);
     }
     if (sp.state.piping && !sp.state.has_piped) {

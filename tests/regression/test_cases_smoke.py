@@ -18,6 +18,7 @@ SHORT = {
     "hydrostatic": {"t_end": 0.005},
     "hydrostatic_porous": {"t_end": 0.005},
     "lobovsky": {"t_star": 0.02, "res": 30},
+    "quicksand": {"t_end": 0.003},
     "dem_mound": None,  # DEM only: run in full by tests/regression/test_dem_mound.py
 }
 CASES = sorted(p.parent.name for p in (ROOT / "cases").glob("*/in.*"))

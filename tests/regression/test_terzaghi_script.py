@@ -73,7 +73,7 @@ def run_scene(isphdem, tmp_path, coupling, porous=POROUS, fluid=FLUID, extra="",
     ("fix pipe all terzaghi/density Gs", POROUS, "",
      "fix terzaghi/density: keyword 'Gs' expects value"),
     ("fix pipe all terzaghi/density eps_ave 0.9", POROUS, "",
-     "fix terzaghi/density: eps_ave (0.900000) must be below eps_susp (0.800000), Eq. (64)"),
+     "fix terzaghi/density: eps_ave (0.9) must be below eps_susp (0.8), Eq. (64)"),
     ("fix pipe all terzaghi/density eps_susp 1.5", POROUS, "",
      "fix terzaghi/density: keyword 'eps_susp' expects a number in (0, 1], got '1.5'"),
     ("fix pipe all terzaghi/density sign inward", POROUS, "",
@@ -104,6 +104,7 @@ def test_piped_sphere_loses_density_and_mass_together(isphdem, tmp_path):
     # after it: both spheres piped at once (eps_s > eps_susp: Eq. (64) gives rho_min)
     assert t["pipe[1]"][-1] == 2 and t["pipe[7]"][-1] == 2
     assert t["pipe[3]"][-1] == pytest.approx(1e-3)  # first piping at the first fluid step
+    # rel 1e-12: the fix sets rho and rmass = rho V directly, thermo prints 15 digits
     assert t["rho"][-1] == pytest.approx(2 * 1.1, rel=1e-12)
     assert t["m"][0] == pytest.approx(2 * 2.63 * volume, rel=1e-12)
     assert t["m"][-1] == pytest.approx(2 * 1.1 * volume, rel=1e-12)  # rmass = rho 4/3 pi r^3
