@@ -127,3 +127,26 @@ def test_quicksand_same_on_one_and_two_ranks(isphdem, tmp_path):
     assert any("first piping" in line for line in logs[1])
     # spheres gathered and sorted by atom ID on every rank: the same verdicts to the last digit
     assert logs[1] == logs[2]
+
+
+def test_normals_point_out_of_the_bed_across_periodic_sides(isphdem, tmp_path):
+    """Eq. (62) on the quick-sand bed (5 x 5 spheres periodic in x and y, 10 layers): down under
+    the bottom layer, up over the top one, and up (Eq. (60), the normal undefined) inside, for
+    the spheres at the periodic sides as for the central ones (their neighbours come as images)."""
+    case = ROOT / "cases" / "quicksand" / "in.quicksand"
+    run_script(isphdem, case, tmp_path, variables={"ratio": 0.5, "free": 0, "every": 1,
+                                                   "t_end": 0.002, "dump": 1, "out": "out"})
+    lines = (tmp_path / "out" / "spheres.2.txt").read_text().splitlines()
+    header = lines[8].split()[2:]
+    rows = [dict(zip(header, map(float, line.split()))) for line in lines[9:]]
+    assert len(rows) == 250
+    bottom, top = min(r["z"] for r in rows), max(r["z"] for r in rows)
+    for r in rows:
+        normal = (r["f_pipe[4]"], r["f_pipe[5]"], r["f_pipe[6]"])
+        expected = (0, 0, -1) if r["z"] == bottom else (0, 0, 1)
+        # a lattice slab's normal: exact to round-off (measured 2e-16)
+        assert normal == pytest.approx(expected, abs=1e-9), r
+        # -i_s.n_s against the dumped i_s: the dump prints 6 significant digits
+        assert r["f_pipe[7]"] == pytest.approx(-r["f_pipe[3]"] * expected[2], rel=1e-5), r
+        assert r["f_pipe[8]"] > 0 and r["f_pipe[9]"] == 0 and r["f_pipe[10]"] == 2.63
+    assert top - bottom == pytest.approx(4.5)
