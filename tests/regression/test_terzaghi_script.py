@@ -150,3 +150,21 @@ def test_normals_point_out_of_the_bed_across_periodic_sides(isphdem, tmp_path):
         assert r["f_pipe[7]"] == pytest.approx(-r["f_pipe[3]"] * expected[2], rel=1e-5), r
         assert r["f_pipe[8]"] > 0 and r["f_pipe[9]"] == 0 and r["f_pipe[10]"] == 2.63
     assert top - bottom == pytest.approx(4.5)
+
+
+def test_verdicts_do_not_depend_on_the_order_of_the_fix_commands(isphdem, tmp_path):
+    """The fix reads this step's i_s and eps_s from the solver, so defining it before the porous
+    fix (it then joins the fluid's couplers first and runs first) changes nothing."""
+    logs = []
+    for order in ("after", "before"):
+        cwd = tmp_path / order
+        cwd.mkdir()
+        coupling = "fix pipe all terzaghi/density"
+        if order == "after":
+            proc = run_scene(isphdem, cwd, coupling)
+        else:  # the porous fix's line moves below this fix's
+            proc = run_scene(isphdem, cwd, POROUS, porous=coupling)
+        assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+        logs.append(thermo_lines(cwd / "log.run"))
+    assert any("first piping at time 0.001" in line for line in logs[0])
+    assert logs[0] == logs[1]
