@@ -70,8 +70,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"free_surface", "ratio", "0.95", "density ratio below which p = 0 (free surface)"},
       {"pressure_gradient", "corrected|symmetric|difference", "corrected",
        "pressure gradient of the corrector (symmetric is the paper's Eq. (29))"},
-      {"gradient_correction", "all|surface", "all",
-       "where the corrected pressure gradient applies: every particle, or the free-surface band only"},
+      {"gradient_correction", "auto|all|surface", "auto",
+       "with the corrected gradient: at every particle (all), or Eq. (29) plus the corrected normal part at the free surface (surface); auto: all in 3-d, surface in 2-d"},
       {"shifting", "A", "2", "particle shifting coefficient (Skillen et al. 2013); 0: off"},
       {"ppe_solver", "isph-cg|eigen-cg|eigen-ic|hypre-amg", "isph-cg", "linear solver of the PPE"},
       {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
@@ -234,9 +234,10 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     }
     else if (key == "gradient_correction") {
       const std::string w = word(k++, "gradient_correction");
-      if (w == "all") s.correct_everywhere = true;
-      else if (w == "surface") s.correct_everywhere = false;
-      else fail("keyword 'gradient_correction' expects all or surface, got '" + w + "'");
+      if (w == "auto") s.gradient_correction = isph::GradientCorrection::automatic;
+      else if (w == "all") s.gradient_correction = isph::GradientCorrection::everywhere;
+      else if (w == "surface") s.gradient_correction = isph::GradientCorrection::surface;
+      else fail("keyword 'gradient_correction' expects auto, all or surface, got '" + w + "'");
     }
     else if (key == "shifting") {
       s.shifting = number(k++, "shifting");
@@ -395,7 +396,11 @@ void FixIsphFluid::report_settings() {
               ? "corrected"
               : (s.pressure_gradient == isph::GradientForm::symmetric ? "symmetric" : "difference"))
       << (s.pressure_gradient == isph::GradientForm::corrected
-              ? (s.correct_everywhere ? " (everywhere)" : " (surface band)") : "")
+              ? ((s.gradient_correction == isph::GradientCorrection::everywhere ||
+                  (s.gradient_correction == isph::GradientCorrection::automatic && s.dimension == 3))
+                     ? " (corrected at every particle)"
+                     : " (Eq. (29), corrected normal part at the free surface)")
+              : "")
       << "\n"
       << "  PPE " << s.ppe_solver << ", tol " << s.ppe.tolerance << ", maxiter "
       << s.ppe.max_iterations << "\n"

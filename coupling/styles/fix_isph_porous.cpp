@@ -157,8 +157,8 @@ void FixIsphPorous::post_force(int) {
   refresh_atom_array();
 }
 
-// Per-atom columns f_ID[1..13]: porosity eps_s, drag (3), buoyancy (3), water velocity seen (3),
-// hydraulic gradient i_s (3).
+// Per-atom columns f_ID[1..14]: porosity eps_s, drag (3), buoyancy (3), water velocity seen (3),
+// hydraulic gradient i_s (3), piezo head Delta H (Eq. (56), kernel-averaged).
 void FixIsphPorous::refresh_atom_array() {
   if (atom->nmax > nmax_) {
     nmax_ = atom->nmax;
@@ -176,6 +176,7 @@ void FixIsphPorous::refresh_atom_array() {
                                    &coupling_.fluid_velocity[g], &coupling_.hydraulic_gradient[g]};
     for (int v = 0; v < 4; ++v)
       for (int a = 0; a < 3; ++a) row[1 + 3 * v + a] = (*fields[v])[a];
+    row[13] = coupling_.piezo_head[g];
   }
 }
 

@@ -56,7 +56,7 @@ private:
   isph::GrainOptions options_;
   isph::GrainCoupling coupling_;
   std::unordered_map<int, std::size_t> grain_of_tag_;
-  int columns_ = 13;
+  int columns_ = 14;
   int nmax_ = 0;
 };
 

@@ -429,7 +429,7 @@ double FluidSolver::own_W(std::size_t i, double r) const {
 
 // Smoothing length of each particle in porous scenes: h_i = (h / r0) V_hat_i^(1/d), with the
 // apparent volume V_hat_i = m_i / (eps_i rho_f) of Eq. (36) (the medium's porosity of the last
-// step), capped at 1.6 h. Water that flows from open water into a porous zone keeps its mass
+// step), capped at 1.6 h (and at a quarter of a periodic axis). Water that flows from open water into a porous zone keeps its mass
 // rho_f r0^d, so its apparent volume swells to r0^d / eps (Fig. 3 of the paper) and its
 // neighbours spread out: with the fixed h = 1.2 r0 a particle that entered a zone of eps 0.45
 // in 2-d keeps only 6-8 neighbours and its pressure and velocity swing (the inflowing face of a
@@ -440,13 +440,16 @@ void FluidSolver::compute_smoothing() {
   if (!variable_smoothing()) return;
   const auto &s = settings_;
   const std::size_t n = particles_.size();
-  const double h0 = s.h(), cap = 1.6 * s.h(), exponent = 1.0 / s.dimension;
+  double cap = 1.6 * s.h(); // and the lists' reach 2 h within half of a periodic axis
+  for (int a = 0; a < s.dimension; ++a)
+    if (s.box.periodic[a]) cap = std::min(cap, 0.25 * s.box.length(a));
+  const double h0 = s.h(), exponent = 1.0 / s.dimension;
   smoothing_.assign(n, h0);
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     const double eps = site_porosity_.empty() ? particles_.porosity[i] : site_porosity(particles_.position[i]);
     const double volume = particles_.mass[i] / (eps * s.density);
-    smoothing_[i] = std::clamp(s.smoothing_ratio * std::pow(volume, exponent), h0, cap);
+    smoothing_[i] = std::clamp(s.smoothing_ratio * std::pow(volume, exponent), h0, std::max(h0, cap));
   }
 }
 
@@ -792,6 +795,9 @@ void FluidSolver::correct(double dt) {
     }
     particles_.pressure[w] = weight > 0.0 ? sum / weight : 0.0;
   }
+  const bool correct_everywhere =
+      s.gradient_correction == GradientCorrection::everywhere ||
+      (s.gradient_correction == GradientCorrection::automatic && s.dimension == 3);
   const bool keep_gradient = porous(); // for the hydraulic gradient and the buoyancy
   if (keep_gradient) pressure_gradient_.assign(n, Vec3());
 #pragma omp parallel for schedule(static)
@@ -808,20 +814,39 @@ void FluidSolver::correct(double dt) {
     switch (s.pressure_gradient) {
     case GradientForm::symmetric: grad_p = gradient_symmetric_volume(nb, i, density, pressure); break;
     case GradientForm::difference: grad_p = gradient(nb, i, density, pressure); break;
-    case GradientForm::corrected:
-      // The corrected Eq. (19) at every particle (correct_everywhere) or only in the surface
-      // band (cut support); elsewhere, and where the correction is ill-conditioned, the paper's
-      // momentum-conserving Eq. (29). Eq. (29) in the bulk carries the term 2 p_i sum_j V_j
-      // grad W_ij, a lattice stiffness proportional to the pressure: under the pressure at the
-      // bottom of a 10 cm, r0 = 0.5 cm 3-d tank it drives a checkerboard of vertical velocities
-      // in the layers on the bed that grows e-fold every ~0.015 s whatever dt, gamma or
-      // shifting (speeds 1e-3 -> 10 cm/s by 0.35 s); the corrected form has no such term and
-      // the same tank stays still (max speed decaying to 2e-3 cm/s after 1 s).
-      if (!((s.correct_everywhere ||
-             particles_.apparent_density[i] < s.correction_ratio * porosity[i] * rho) &&
-            gradient_corrected(nb, i, density, pressure, 0.25, grad_p)))
-        grad_p = gradient_symmetric_volume(nb, i, density, pressure);
+    case GradientForm::corrected: {
+      // Two schemes, both measured (README, method notes), the default by dimension:
+      // - everywhere (3-d default): the Bonet-Lok corrected Eq. (19) (the paper's ref. [52]) at
+      //   every particle. Eq. (29) in the bulk carries the term 2 p_i sum_j V_j grad W_ij, a
+      //   lattice stiffness proportional to the pressure: at the bottom of a 10 cm, r0 = 0.5 cm
+      //   3-d tank it drives a checkerboard of vertical velocities that grows e-fold every
+      //   ~0.015 s whatever dt, gamma or shifting; corrected, the tank comes to rest.
+      // - at the surface (2-d default): Eq. (29) everywhere, and at a free-surface particle
+      //   (p_i = 0, where Eq. (29) sees about half the gradient across the surface) the component
+      //   of the corrected gradient along the surface normal grad C is added, which holds the
+      //   top row at rest. The full correction is not reciprocal between the surface row and
+      //   the row beneath (one is pulled, the other pushed, and the pair drives itself along the
+      //   surface): a 2-d still tank sloshed from ~2 s; with this scheme it stays still for
+      //   20 000 steps. A mixture (corrected in the bulk, Eq. (29) near the surface) fails both.
+      // Where the correction is ill-conditioned (jets, droplets) Eq. (29) is kept.
+      Vec3 corrected;
+      if (correct_everywhere) {
+        if (!gradient_corrected(nb, i, density, pressure, 0.25, grad_p))
+          grad_p = gradient_symmetric_volume(nb, i, density, pressure);
+        break;
+      }
+      grad_p = gradient_symmetric_volume(nb, i, density, pressure);
+      if (particles_.free_surface[i] && gradient_corrected(nb, i, density, pressure, 0.25, corrected)) {
+        Vec3 normal; // grad C = sum_j V_j grad W_ij, along the surface normal
+        for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+          const auto j = neighbours_[k];
+          normal += nb.grad_W(i, j, nb.r_ij(i, j)) * (nb.mass(i, j) / density(j));
+        }
+        const double n2 = norm2(normal);
+        if (n2 > 0.0) grad_p += normal * (dot(normal, corrected - grad_p) / n2);
+      }
       break;
+    }
     }
     // Eq. (24): dv_D = -eps dt / (C_r rho) grad p, with the implicit resistance: / (rho beta_i)
     v[i] = predicted_velocity_[i] - grad_p * (dt / (rho * beta_[i]));
@@ -835,7 +860,13 @@ void FluidSolver::correct(double dt) {
   // Eq. (30): r^{n+1} = r^n + v_D^{n+1} / eps dt
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] != Kind::fluid) continue;
-    Vec3 r = s.box.wrap(particles_.position[i] + v[i] * (dt / porosity[i]));
+    // The intrinsic velocity with the porosity of the particle's apparent volume (the medium's,
+    // see operator_density), so that the particles spread as their apparent volumes swell:
+    // with the kernel-smoothed porosity here and the zone's own in the volumes, water crossing a
+    // zone's edge was compressed in the band between the two (density error 9 % after 0.2 s in
+    // a periodic channel through a block of eps 0.45, against 0.6 %).
+    const double eps_move = medium_porosity_.empty() ? porosity[i] : medium_porosity_[i];
+    Vec3 r = s.box.wrap(particles_.position[i] + v[i] * (dt / eps_move));
     // Safeguard: the pressure keeps particles off the walls, but a free-surface particle (p = 0)
     // sliding along a wall is not held by it. One that crosses a wall face is reflected back
     // and loses its velocity into the wall; the count is reported.
@@ -908,8 +939,9 @@ void FluidSolver::couple_grains() {
   c.buoyancy.assign(G, Vec3());
   c.fluid_velocity.assign(G, Vec3());
   c.hydraulic_gradient.assign(G, Vec3());
+  c.piezo_head.assign(G, 0.0);
   c.total_drag = c.total_buoyancy = c.reaction = Vec3();
-  std::vector<double> water(G, 0.0), wall(G, 0.0), eps(G, 0.0);
+  std::vector<double> water(G, 0.0), wall(G, 0.0), eps(G, 0.0), head(G, 0.0);
   std::vector<Vec3> velocity(G), grad_p(G), head_gradient(G);
   const bool pairwise = grain_options_.exchange == GrainExchange::pairwise;
   const bool heads = hydraulic_gradient_.size() == particles_.size();
@@ -938,7 +970,10 @@ void FluidSolver::couple_grains() {
         eps[g] += w * eps_i;
         velocity[g] += particles_.velocity[i] * (w / eps_i);
         grad_p[g] += pressure_gradient_[i] * w;
-        if (heads) head_gradient[g] += hydraulic_gradient_[i] * w;
+        if (heads) {
+          head_gradient[g] += hydraulic_gradient_[i] * w;
+          head[g] += piezo_head_[i] * w;
+        }
       });
       if (!pairwise) c.reaction -= on_solids * (share * grain_weight);
     } else if (neighbours_.end(i) > neighbours_.begin(i)) { // a wall next to water
@@ -955,6 +990,7 @@ void FluidSolver::couple_grains() {
     c.porosity[g] = std::max(floor, eps[g] * inv);
     c.fluid_velocity[g] = velocity[g] * inv;
     c.hydraulic_gradient[g] = head_gradient[g] * inv;
+    c.piezo_head[g] = head[g] * inv;
     const double wetness = std::min(1.0, (water[g] + wall[g]) / lattice_sum_);
     // -(<grad p'> + G) V_s: the mean gradient of a periodic column pushes on the grains too
     c.buoyancy[g] = (grad_p[g] * inv + s.mean_pressure_gradient) * (-grains_.volume[g] * wetness);

@@ -10,6 +10,7 @@ from conftest import ROOT, run_script
 # new case cannot be added without a smoke run.
 SHORT = {
     "archimedes": {"t_end": 0.003},
+    "breakwater": {"t_end": 0.002},
     "dambreak": {"T_end": 0.02, "res": 20},
     "seepage_block": {"t_end": 0.003},
     "settling": {"t_end": 0.003},

@@ -58,6 +58,7 @@ struct GrainCoupling {
   std::vector<Vec3> buoyancy;          // -grad p V_s, Eq. (38)
   std::vector<Vec3> fluid_velocity;    // intrinsic water velocity at the grain (kernel average)
   std::vector<Vec3> hydraulic_gradient; // i_s, Eq. (58): kernel average of Eq. (57)
+  std::vector<double> piezo_head;       // Delta H of Eq. (56), kernel average at the grain
   Vec3 total_drag, total_buoyancy;
   Vec3 reaction;  // force of the grains on the water, -sum_i m_i K_i u_i (grain share)
 };

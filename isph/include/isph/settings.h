@@ -21,6 +21,9 @@ enum class TimeStepCheck { off, warn, error };
 // or the difference form of Eq. (19), exact for a linear field in a full kernel support.
 // or the same with the kernel-gradient correction of Bonet & Lok (paper ref. [52]).
 enum class GradientForm { symmetric, difference, corrected };
+// everywhere: corrected Eq. (19) at every particle; surface: Eq. (29) plus the corrected normal
+// component at free-surface particles; automatic: everywhere in 3-d, surface in 2-d.
+enum class GradientCorrection { automatic, everywhere, surface };
 
 // A level-control zone, an inflow or outflow buffer: the open water between lo and hi along the
 // horizontal axis `axis` (across its whole width, from the floor up) is held at the level
@@ -60,9 +63,9 @@ struct FluidSettings {
   // apparent density eps rho_f gets p = 0 (see FluidSolver::detect_free_surface).
   double free_surface_ratio = 0.95;
   GradientForm pressure_gradient = GradientForm::corrected;
-  // With the corrected form: the correction at every particle (default), or only at those whose
-  // density ratio is below correction_ratio (the surface band; Eq. (29) in the bulk).
-  bool correct_everywhere = true;
+  // With the corrected form: where the correction applies (FluidSolver::correct explains both).
+  GradientCorrection gradient_correction = GradientCorrection::automatic;
+  // Particles whose density ratio is below this shift only tangentially (the surface band).
   double correction_ratio = 0.99;
   // Particle shifting (Skillen et al. 2013): after the position update each particle moves by
   // -A h |v| dt grad C down the gradient of the particle concentration C = sum_j V_j W_ij,
