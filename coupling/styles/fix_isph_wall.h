@@ -1,10 +1,27 @@
-// fix ID group isph/wall [fluid fix-ID]
+// fix ID group isph/wall [fluid fix-ID] [added_mass c]
 //
 // Resolved coupling: the group's atoms (a caisson's spheres, a box) are moving wall particles of
 // the fluid of fix isph/fluid, impermeable, moving with the atoms. Each fluid step the water's
 // pressure force on every atom (the SPH form of Eq. (52)) is computed and held constant over the
-// next N DEM steps (post_force), so fix rigid (or fix multisphere in serial) sums it into the
-// body's Eq. (48)-(53).
+// next N DEM steps, so fix rigid (or fix multisphere in serial) sums it into the body's
+// Eq. (48)-(53).
+//
+// Added-mass stabilisation (artificial added mass, Idelsohn, Del Pin, Rossi & Onate 2009,
+// "Fluid-structure interaction problems with strong added-mass effect", IJNME 80; the
+// instability of the explicit scheme: Causin, Gerbeau & Nobile 2005, CMAME 194). The fluid step
+// takes the wall velocity of its start as the one at its end, so its force F^n carries no
+// reaction to the body's acceleration a over the next N DEM steps; the water's reaction, -M_a a,
+// comes back one step late as a velocity mismatch, and the staggered update amplifies an error by
+// -M_a / m: it blows up when the added mass M_a exceeds the body's mass m (a light floating
+// block; a heavy one squeezing the water off the floor, where M_a grows as the gap closes).
+// Each atom k (mass m_k) carries an artificial fluid mass mu_k = s m_k instead:
+//   (m_k + mu_k) a_k = f_k + F_k^n,
+// which fix rigid sums into a body of mass (1 + s) m and inertia (1 + s) I. The amplification
+// becomes (M_a - M_s) / (m + M_s), M_s = s m, stable for M_a < m + 2 M_s, and the rest state
+// (a = 0) is unchanged. M_s = max(c rho_f V, M_a) with V = N r0^d the volume the N wall
+// particles stand for and M_a the fluid step's own estimate (FluidSolver::wall_added_mass).
+// Applied in final_integrate, after every other force of the step, so the fix must come before
+// fix rigid in the script.
 #pragma once
 
 #include "fix.h"
@@ -28,7 +45,7 @@ public:
   int setmask() override;
   void init() override;
   void setup(int vflag) override;
-  void post_force(int vflag) override;
+  void final_integrate() override;
   double compute_vector(int n) override;
   double memory_usage() override;
 
@@ -37,6 +54,7 @@ public:
 
 private:
   void refresh_atom_array();
+  void apply_forces();
 
   std::string fluid_id_;
   FixIsphFluid *fluid_ = nullptr;
@@ -44,8 +62,13 @@ private:
   std::size_t block_ = 0;
   std::vector<int> tags_;                       // the block's atoms, sorted by ID
   std::unordered_map<int, std::size_t> member_; // atom ID -> place in the block
-  std::vector<isph::Vec3> last_velocity_, force_;
-  double last_time_ = -1.0; // fluid time of last_velocity_
+  std::vector<isph::Vec3> force_;
+  std::vector<isph::Vec3> acceleration_; // a_w handed to the fluid (zero, see before_fluid_step)
+  double added_mass_ = 1.0;              // c: artificial added mass in units of rho_f V
+  double mass_ratio_ = 0.0;              // s = M_s / m of the group
+  double group_mass_ = 0.0, base_mass_ = 0.0; // m, c rho_f V
+  isph::Vec3 estimated_;                 // M_a of the last fluid step, per axis
+  double applied_ = 0.0;                 // M_s of the last fluid step
   isph::Vec3 total_;
   int nmax_ = 0;
 };

@@ -8,6 +8,19 @@
 // right-hand side, so the PPE keeps only fluid unknowns and stays symmetric. For consistency the
 // wall's predicted velocity in the divergence, Eq. (26), is v_w + dt (g - a_w): the velocity the
 // corrector would turn back into v_w, so a still tank has no spurious source at its walls.
+//
+// Moving walls (fix isph/wall: a body's spheres) instead carry the Neumann condition of the
+// projection itself (Cummins & Rudman 1999, J. Comput. Phys. 152; Gresho & Sani 1987): the
+// corrector Eq. (24) must leave v^{n+1} . n = v_w^{n+1} . n, so
+//   p_w = p_i + rho_f beta_i / dt (v*_i - v_w^{n+1}) . (x_w - x_i),  v_w^{n+1} = v_w + dt a_w,
+// and the wall adds nothing to the divergence Eq. (26) (its velocity is in this term). The
+// extension above only keeps the fluid's acceleration at the wall equal to a_w; it never
+// corrects the normal velocity, and under a body (a "ceiling", where gravity does not press
+// the water on the wall) a gap opened by any transient stays: a submerged block moved up at a
+// constant 2 cm/s had the water beneath it follow at 0.8 -> 0.3 cm/s, the gap grew from r0 to
+// 1.5 r0 in 0.18 s and the pressure force fell from 0.9 to 0.17 of the buoyancy before the
+// water broke into the block. With this condition the water follows at 2.00 cm/s, the gap
+// stays 1.02 r0 and the force stays within 3 % of the buoyancy.
 #include "isph/fluid_solver.h"
 
 #include "isph/operators.h"
@@ -664,6 +677,7 @@ void FluidSolver::assemble_ppe(double dt) {
     const double div = divergence_volume(nb, i, [&](std::size_t j) {
       return operator_density(j);
     }, [&](std::size_t j) {
+      if (kind[j] == Kind::moving_wall) return predicted_velocity_[i]; // in the Neumann term
       if (is_wall(kind[j]))
         return particles_.velocity[j] + (body - particles_.acceleration[j]) * (dt / beta_i);
       return predicted_velocity_[j];
@@ -685,7 +699,7 @@ void FluidSolver::assemble_ppe(double dt) {
       if (is_wall(kind[j])) {
         const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) / beta_i;
         // Known wall term: c (p_w - p_i) with the hydrostatic extension.
-        source -= c * rho * dot(body - particles_.acceleration[j], rij);
+        source -= c * wall_extension(i, j, rij, dt);
         continue;
       }
       const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) *
@@ -714,7 +728,6 @@ void FluidSolver::assemble_ppe(double dt) {
 // gradient (porous scenes), then the position update Eq. (30).
 void FluidSolver::correct(double dt) {
   const auto &s = settings_;
-  const Vec3 body = s.body_force(); // g - G / rho_f
   const Neighbourhood nb = neighbourhood();
   const std::size_t n = particles_.size();
   const auto &kind = particles_.kind;
@@ -732,7 +745,7 @@ void FluidSolver::correct(double dt) {
       if (is_wall(kind[j])) continue;
       const Vec3 r = nb.r_ij(j, w); // x_w - x_j
       const double W = kernel_.value(norm(r));
-      sum += W * (p[j] + rho * dot(body - particles_.acceleration[w], r));
+      sum += W * (p[j] + wall_extension(j, w, r, dt));
       weight += W;
     }
     particles_.pressure[w] = weight > 0.0 ? sum / weight : 0.0;
@@ -747,7 +760,7 @@ void FluidSolver::correct(double dt) {
     };
     const auto pressure = [&](std::size_t j) {
       if (!is_wall(kind[j])) return p[j];
-      return p[i] + rho * dot(body - particles_.acceleration[j], nb.r_ij(i, j));
+      return p[i] + wall_extension(i, j, nb.r_ij(i, j), dt);
     };
     Vec3 grad_p;
     switch (s.pressure_gradient) {
@@ -776,7 +789,7 @@ void FluidSolver::correct(double dt) {
   if (porous()) compute_head();
   // Forces on grains and moving walls at the positions the step's operators used.
   if (has_grains()) couple_grains();
-  if (!wall_blocks_.empty()) sum_wall_forces();
+  if (!wall_blocks_.empty()) sum_wall_forces(dt);
   // Eq. (30): r^{n+1} = r^n + v_D^{n+1} / eps dt
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] != Kind::fluid) continue;
@@ -799,6 +812,81 @@ void FluidSolver::correct(double dt) {
     particles_.position[i] = r;
   }
   if (!wall_blocks_.empty()) keep_off_moving_walls(dt);
+}
+
+double FluidSolver::wall_extension(std::size_t i, std::size_t j, const Vec3 &r, double dt) const {
+  const double rho = settings_.density;
+  if (particles_.kind[j] != Kind::moving_wall)
+    return rho * dot(settings_.body_force() - particles_.acceleration[j], r);
+  // Eq. (24) with v^{n+1} . n = v_w^{n+1} . n: grad p = rho beta / dt (v* - v_w^{n+1})
+  const Vec3 wall = particles_.velocity[j] + particles_.acceleration[j] * dt; // v_w^{n+1}
+  return rho * beta_[i] / dt * dot(predicted_velocity_[i] - wall, r);
+}
+
+// Added mass of each moving-wall block, for the stabilisation of its explicit coupling (fix
+// isph/wall): the pressure is linear in the wall velocity v_w^{n+1} = v_w + dt a_w of the Neumann
+// term above, so dF/da_w along axis a follows from one more solve of the step's PPE with the
+// right-hand side d(rhs)/d(v_w^{n+1} . e_a) (a unit velocity of the whole block), and the
+// force sum of sum_wall_forces differentiated the same way: M_a = -dt dF_a / dv_a. In a gap
+// (the water squeezed between a sinking block and the floor) it grows as the gap closes.
+void FluidSolver::estimate_added_mass(double dt) {
+  const auto &s = settings_;
+  const Neighbourhood nb = neighbourhood();
+  const double rho = s.density;
+  const double inv_moment = 1.0 / lattice_gradient_moment(kernel_, s.spacing);
+  const int rows = static_cast<int>(ppe_particle_.size());
+  std::vector<std::int64_t> block_of(particles_.size(), -1);
+  for (std::size_t b = 0; b < wall_blocks_.size(); ++b)
+    for (std::size_t i : wall_blocks_[b].index) block_of[i] = static_cast<std::int64_t>(b);
+  std::vector<double> rhs(rows), dp(rows);
+  for (std::size_t b = 0; b < wall_blocks_.size(); ++b) {
+    Vec3 mass;
+    for (int a = 0; a < s.dimension; ++a) {
+      // d ext_ij / dv = -rho beta_i / dt r_a; the row's rhs is -(source) V_i, source -= c ext
+      for (int r = 0; r < rows; ++r) {
+        const std::size_t i = ppe_particle_[r];
+        const double row_volume = particles_.mass[i] / operator_density(i);
+        double d = 0.0;
+        for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+          const auto j = neighbours_[k];
+          if (block_of[j] != static_cast<std::int64_t>(b)) continue;
+          const Vec3 rij = nb.r_ij(i, j);
+          const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) / beta_[i];
+          d += c * (-rho * beta_[i] / dt * rij[a]);
+        }
+        rhs[r] = d * row_volume;
+        dp[r] = 0.0;
+      }
+      for (const auto &group : floating_) {
+        double mean = 0.0;
+        for (int r : group) mean += rhs[r];
+        mean /= static_cast<double>(group.size());
+        for (int r : group) rhs[r] -= mean;
+      }
+      pressure_solver_->solve(ppe_matrix_, rhs, dp, s.ppe);
+      for (const auto &group : floating_) { // the level of a closed volume does not push
+        double lowest = dp[group.front()];
+        for (int r : group) lowest = std::min(lowest, dp[r]);
+        for (int r : group) dp[r] -= lowest;
+      }
+      double dF = 0.0;
+      for (std::size_t i = 0; i < particles_.size(); ++i) {
+        if (particles_.kind[i] != Kind::fluid) continue;
+        const double dp_i = ppe_row_[i] >= 0 ? dp[ppe_row_[i]] : 0.0;
+        for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+          const auto j = neighbours_[k];
+          if (block_of[j] != static_cast<std::int64_t>(b)) continue;
+          const Vec3 r = nb.r_ij(i, j);
+          const double dext = -rho * beta_[i] / dt * r[a];
+          const double volume_j = nb.mass(i, j) / operator_density(j);
+          dF += kernel_.gradient(r, norm(r))[a] *
+                (particles_.mass[i] / rho * volume_j * (2.0 * dp_i + dext) * inv_moment);
+        }
+      }
+      mass[a] = -dt * dF;
+    }
+    wall_blocks_[b].added_mass = mass;
+  }
 }
 
 // Safeguard for moving walls, as the reflection above is for the box faces: a water particle
@@ -922,9 +1010,8 @@ void FluidSolver::couple_grains() {
 // SPH surface integral of -p n dA, Eq. (52); it needs no normals or areas. Divided by the lattice
 // moment M (lattice_gradient_moment), which makes it exact for hydrostatic pressure on a lattice
 // (without, a submerged box feels 1.8 % less than its displaced weight at h = 1.2 r0).
-void FluidSolver::sum_wall_forces() {
+void FluidSolver::sum_wall_forces(double dt) {
   const auto &s = settings_;
-  const Vec3 body = s.body_force(); // g - G / rho_f
   const double inv_moment = 1.0 / lattice_gradient_moment(kernel_, s.spacing);
   const Neighbourhood nb = neighbourhood();
   const double rho = s.density;
@@ -937,7 +1024,7 @@ void FluidSolver::sum_wall_forces() {
       const auto j = neighbours_[k];
       if (particles_.kind[j] != Kind::moving_wall) continue;
       const Vec3 r = nb.r_ij(i, j);
-      const double p_j = p_i + rho * dot(body - particles_.acceleration[j], r);
+      const double p_j = p_i + wall_extension(i, j, r, dt);
       const double volume_j = nb.mass(i, j) / operator_density(j);
       force[j] += kernel_.gradient(r, norm(r)) * (particles_.mass[i] / rho * volume_j * (p_i + p_j) * inv_moment);
       any = true;
@@ -1022,6 +1109,7 @@ StepReport FluidSolver::step(double dt) {
     for (int r : group) lowest = std::min(lowest, ppe_solution_[r]);
     for (int r : group) ppe_solution_[r] -= lowest;
   }
+  if (!wall_blocks_.empty()) estimate_added_mass(dt);
   times_.solve += seconds_since(t0);
   report.ppe_unknowns = ppe_particle_.size();
   report.pinned = pinned_;

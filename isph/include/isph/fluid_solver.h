@@ -111,6 +111,9 @@ public:
   // Pressure force of the water on each particle of the block in the last step: the reaction of
   // the wall terms of the pressure gradient Eq. (29) on the water, the SPH form of Eq. (52).
   const std::vector<Vec3> &wall_forces(std::size_t block) const { return wall_blocks_[block].force; }
+  // The block's added mass in the last step, per axis: -dF_a / da_a, the change of its pressure
+  // force with its acceleration a_w (the same for all its particles), from the step's own PPE.
+  Vec3 wall_added_mass(std::size_t block) const { return wall_blocks_[block].added_mass; }
 
   // Piezo head Eq. (56) and hydraulic gradient Eq. (57) of each particle, from the last step
   // (computed when the scene is porous or compute_head() is called).
@@ -160,7 +163,10 @@ private:
   Vec3 wall_pressure_gradient_extension(std::size_t wall) const;
   void locate_moving_walls();
   void couple_grains();
-  void sum_wall_forces();
+  void sum_wall_forces(double dt);
+  void estimate_added_mass(double dt);
+  // p_w - p_i for fluid particle i and wall particle j, r = x_j - x_i (top of fluid_solver.cpp).
+  double wall_extension(std::size_t i, std::size_t j, const Vec3 &r, double dt) const;
   void keep_off_moving_walls(double dt);
 
   FluidSettings settings_;
@@ -197,6 +203,7 @@ private:
     std::int64_t first_id = 0;
     std::vector<std::size_t> index; // particle index of each block member (after sorting)
     std::vector<Vec3> force;
+    Vec3 added_mass;
   };
   std::vector<WallBlock> wall_blocks_;
   bool solids_moved_ = false; // solid_bins_ must be rebuilt
