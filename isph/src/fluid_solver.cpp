@@ -937,7 +937,7 @@ void FluidSolver::estimate_added_mass(double dt) {
           const auto j = neighbours_[k];
           if (block_of[j] != static_cast<std::int64_t>(b)) continue;
           const Vec3 rij = nb.r_ij(i, j);
-          const double c = laplacian_volume_coefficient(nb, rij, nb.mass(i, j) / operator_density(j)) / beta_[i];
+          const double c = laplacian_volume_coefficient(nb, i, j, rij, nb.mass(i, j) / operator_density(j)) / beta_[i];
           d += c * (-rho * beta_[i] / dt * rij[a]);
         }
         rhs[r] = d * row_volume;
@@ -965,7 +965,7 @@ void FluidSolver::estimate_added_mass(double dt) {
           const Vec3 r = nb.r_ij(i, j);
           const double dext = -rho * beta_[i] / dt * r[a];
           const double volume_j = nb.mass(i, j) / operator_density(j);
-          dF += kernel_.gradient(r, norm(r))[a] *
+          dF += nb.grad_W(i, j, r)[a] *
                 (particles_.mass[i] / rho * volume_j * (2.0 * dp_i + dext) * inv_moment);
         }
       }
