@@ -2,7 +2,7 @@
 """Stage 1 of the breakwater: the ISPH piezo head on the spheres against the steady Darcy
 reference (scripts/seepage_reference.py), and the spheres' porosity.
 
-    python3 plot.py OUT_DIR [--r0 R0]
+    python3 plot.py [OUT_DIR]
 
 Writes OUT_DIR/head.png (normalised head h_t = (H - H_harbour)/(H_sea - H_harbour) on the
 spheres near mid-width against the reference, in section and along three heights) and
@@ -55,7 +55,8 @@ def compare(out_dir, geometry, dx=0.25):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("out", type=pathlib.Path)
+    parser.add_argument("out", type=pathlib.Path, nargs="?", default=pathlib.Path("out_breakwater"),
+                        help="the deck's output folder (default: out_breakwater)")
     args = parser.parse_args()
     import matplotlib
     matplotlib.use("Agg")
