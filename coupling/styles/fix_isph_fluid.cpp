@@ -76,6 +76,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"ppe_solver", "isph-cg|eigen-cg|eigen-ic|hypre-amg", "isph-cg", "linear solver of the PPE"},
       {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
       {"ppe_maxiter", "N", "1000", "iteration limit of the PPE solve"},
+      {"ppe_check", "warn|error", "warn",
+       "what to do when the PPE solve stops at ppe_maxiter above ppe_tol"},
       {"dt_check", "warn|error|off", "warn", "what to do when dt_ISPH exceeds the CFL/viscous limit"},
       {"cfl", "value", "0.25", "CFL number: dt_ISPH <= cfl h / max speed"},
       {"sort_every", "N", "10", "reorder particles by cell every N fluid steps (0: never)"},
@@ -221,6 +223,12 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       else if (w == "symmetric") s.pressure_gradient = isph::GradientForm::symmetric;
       else if (w == "difference") s.pressure_gradient = isph::GradientForm::difference;
       else fail("keyword 'pressure_gradient' expects corrected, symmetric or difference, got '" + w + "'");
+    }
+    else if (key == "ppe_check") {
+      const std::string w = word(k++, "ppe_check");
+      if (w == "warn") ppe_failure_is_error_ = false;
+      else if (w == "error") ppe_failure_is_error_ = true;
+      else fail("keyword 'ppe_check' expects warn or error, got '" + w + "'");
     }
     else if (key == "ppe_solver") {
       s.ppe_solver = word(k++, "ppe_solver");
@@ -452,6 +460,24 @@ void FixIsphFluid::write_output() {
   if (!failure.empty()) fail_one(failure);
 }
 
+// A PPE solve that stopped at its iteration limit above the tolerance: warn (the first time and
+// every 1000th) or stop, by `ppe_check`, after writing an output of the state.
+void FixIsphFluid::check_ppe() {
+  const auto &report = solver_->last_step().ppe;
+  if (report.converged) return;
+  char message[256];
+  std::snprintf(message, sizeof message,
+                "fix isph/fluid: the PPE did not converge at fluid step %ld: residual %g after %d "
+                "iterations (ppe_tol %g, ppe_maxiter %d)",
+                solver_->steps(), report.residual, report.iterations,
+                solver_->settings().ppe.tolerance, solver_->settings().ppe.max_iterations);
+  if (ppe_failure_is_error_) {
+    write_output();
+    fail_one(message);
+  }
+  if (ppe_warnings_++ % 1000 == 0 && comm->me == 0) error->warning(FLERR, message);
+}
+
 void FixIsphFluid::check_time_step() {
   const auto &s = solver_->settings();
   if (s.dt_check == isph::TimeStepCheck::off) return;
@@ -487,6 +513,7 @@ void FixIsphFluid::end_of_step() {
   }
   wall_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ppe_iterations_ += solver_->last_step().ppe.iterations;
+  check_ppe();
   check_time_step();
   if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
 }

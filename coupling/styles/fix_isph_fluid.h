@@ -54,6 +54,7 @@ private:
   void report_settings();
   void write_output();
   void check_time_step();
+  void check_ppe();
   void utils_print(const std::string &text);
   void fail_one(const std::string &message);
   std::pair<double, double> progress();
@@ -73,6 +74,8 @@ private:
   std::vector<PorousZone> porous_zones_;
   bool reported_ = false;
   long dt_warnings_ = 0;
+  long ppe_warnings_ = 0;
+  bool ppe_failure_is_error_ = false;
   double wall_seconds_ = 0.0; // wall time spent in fluid steps
   long ppe_iterations_ = 0;   // summed over fluid steps
   long progress_step_ = -1;   // fluid step of the last progress() evaluation

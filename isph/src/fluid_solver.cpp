@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -1358,6 +1359,18 @@ StepReport FluidSolver::step(double dt) {
       throw std::runtime_error("isph: particle " + std::to_string(particles_.id[i]) +
                                " has a non-finite position or pressure at step " +
                                std::to_string(steps_ + 1));
+    // A particle beyond a bounded face of the box (an open top, or through a wall's layers)
+    // has left the fluid domain: stop rather than lose it.
+    for (int a = 0; a < settings_.dimension; ++a) {
+      if (settings_.box.periodic[a]) continue;
+      if (r[a] < grid_lo_[a] || r[a] > grid_hi_[a]) {
+        char where[160];
+        std::snprintf(where, sizeof where, "(%g, %g, %g)", r.x, r.y, r.z);
+        throw std::runtime_error("isph: particle " + std::to_string(particles_.id[i]) +
+                                 " left the fluid domain at " + where + " at step " +
+                                 std::to_string(steps_ + 1) + " (the box and its wall layers)");
+      }
+    }
   }
   double max_speed = 0.0; // of the intrinsic velocity, for the CFL limit
   for (std::size_t i = 0; i < particles_.size(); ++i)

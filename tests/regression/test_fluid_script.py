@@ -89,3 +89,26 @@ def test_progress_globals_report_rate_and_time_left(isphdem, tmp_path):
     assert left[-1] == 0.0
     for (step, rate, seconds) in rows[1:-1]:
         assert abs(seconds - (40 - step) / rate) <= 1e-6 * max(1.0, seconds)
+
+
+def test_ppe_that_does_not_converge_warns_or_stops(isphdem, tmp_path):
+    proc = run_fix(isphdem, tmp_path, GOOD + " ppe_maxiter 1")
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-2000:]
+    assert "WARNING: fix isph/fluid: the PPE did not converge at fluid step 1: residual" in out
+    proc = run_fix(isphdem, tmp_path, GOOD + " ppe_maxiter 1 ppe_check error")
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "ERROR on proc 0: fix isph/fluid: the PPE did not converge at fluid step 1" in out
+
+
+def test_particle_leaving_the_domain_stops_the_run(isphdem, tmp_path):
+    # Gravity upwards and no wall at the top: the water falls out through the top face.
+    script = tmp_path / "in.test"
+    fix = GOOD.replace("gravity 0 -9.81 0", "gravity 0 98.1 0")
+    script.write_text(BOX.replace("timestep 1e-4", "timestep 1e-3") +
+                      f"fix water all isph/fluid {fix} dt_check off\nrun 400\n")
+    proc = run_script(isphdem, script, tmp_path, check=False)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "left the fluid domain at (" in out, out[-2000:]
