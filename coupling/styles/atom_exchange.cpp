@@ -8,15 +8,17 @@
 
 namespace isphdem {
 
-GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit) {
+GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit, int subgroup_bit) {
   LAMMPS_NS::Atom *atom = lmp->atom;
-  constexpr int width = 8; // tag, x, v, radius
+  constexpr int width = 10; // tag, x, v, radius, density, in subgroup
   std::vector<double> mine;
   for (int i = 0; i < atom->nlocal; ++i) {
     if (!(atom->mask[i] & groupbit)) continue;
     mine.insert(mine.end(), {static_cast<double>(atom->tag[i]), atom->x[i][0], atom->x[i][1],
                              atom->x[i][2], atom->v[i][0], atom->v[i][1], atom->v[i][2],
-                             atom->radius ? atom->radius[i] : 0.0});
+                             atom->radius ? atom->radius[i] : 0.0,
+                             atom->density ? atom->density[i] : 0.0,
+                             (atom->mask[i] & subgroup_bit) ? 1.0 : 0.0});
   }
   int nprocs = 1;
   MPI_Comm_size(lmp->world, &nprocs);
@@ -38,12 +40,16 @@ GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit) {
   g.position.resize(n);
   g.velocity.resize(n);
   g.radius.resize(n);
+  g.density.resize(n);
+  g.in_subgroup.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
     const double *row = &all[order[k] * width];
     g.tag[k] = static_cast<int>(row[0]);
     g.position[k] = isph::Vec3(row[1], row[2], row[3]);
     g.velocity[k] = isph::Vec3(row[4], row[5], row[6]);
     g.radius[k] = row[7];
+    g.density[k] = row[8];
+    g.in_subgroup[k] = row[9] != 0.0;
     g.index_of_tag[g.tag[k]] = k;
   }
   return g;

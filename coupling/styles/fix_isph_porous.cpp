@@ -90,18 +90,14 @@ FixIsphPorous::FixIsphPorous(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
 }
 
 FixIsphPorous::~FixIsphPorous() {
-  // The fluid fix may already be gone (unfix, or destruction order): look it up by its ID.
-  const int f = fluid_found_id_.empty() ? -1 : modify->find_fix(fluid_found_id_.c_str());
-  if (f >= 0 && modify->fix[f] == static_cast<Fix *>(fluid_)) fluid_->remove_coupler(this);
+  leave_fluid(lmp, fluid_, fluid_found_id_, this);
   memory->destroy(array_atom);
 }
 
 int FixIsphPorous::setmask() { return LAMMPS_NS::FixConst::POST_FORCE; }
 
 void FixIsphPorous::init() {
-  fluid_ = find_fluid(lmp, fluid_id_, "isph/porous");
-  fluid_->add_coupler(this);
-  fluid_found_id_ = fluid_->id;
+  fluid_ = join_fluid(lmp, fluid_id_, "isph/porous", this, &fluid_found_id_);
   // Ghost atoms must reach the kernel support once the fluid is decomposed like the DEM (today
   // the coupling gathers the group on every rank, but scripts written now keep working then).
   if (comm->nprocs > 1) {

@@ -52,18 +52,14 @@ FixIsphWall::FixIsphWall(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg
 }
 
 FixIsphWall::~FixIsphWall() {
-  // The fluid fix may already be gone (unfix, or destruction order): look it up by its ID.
-  const int f = fluid_found_id_.empty() ? -1 : modify->find_fix(fluid_found_id_.c_str());
-  if (f >= 0 && modify->fix[f] == static_cast<Fix *>(fluid_)) fluid_->remove_coupler(this);
+  leave_fluid(lmp, fluid_, fluid_found_id_, this);
   memory->destroy(array_atom);
 }
 
 int FixIsphWall::setmask() { return LAMMPS_NS::FixConst::FINAL_INTEGRATE; }
 
 void FixIsphWall::init() {
-  fluid_ = find_fluid(lmp, fluid_id_, "isph/wall");
-  fluid_->add_coupler(this);
-  fluid_found_id_ = fluid_->id;
+  fluid_ = join_fluid(lmp, fluid_id_, "isph/wall", this, &fluid_found_id_);
   // The forces must be complete (and scaled) before fix rigid sums them in its final_integrate.
   const int me = modify->find_fix(id);
   for (int i = 0; i < me; ++i) {

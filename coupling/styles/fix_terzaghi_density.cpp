@@ -1,5 +1,7 @@
 #include "fix_terzaghi_density.h"
 
+#include "atom_exchange.h"
+
 #include "fix_isph_fluid.h"
 #include "fix_isph_porous.h"
 
@@ -58,52 +60,6 @@ enum Column {
   c_density,      // rho_s
   c_has_piped,    // 1 once the sphere has piped
 };
-
-// The porous fix's spheres as every rank needs them, sorted by atom ID: the order of the fluid's
-// grains (fix isph/porous hands them over in this order, atom_exchange.h).
-struct Spheres {
-  std::vector<int> tag;
-  std::vector<isph::Vec3> position;
-  std::vector<double> radius, density;
-  std::vector<bool> in_group; // in this fix's group
-  std::size_t size() const { return tag.size(); }
-};
-
-Spheres gather_spheres(LAMMPS *lmp, int porous_bit, int group_bit) {
-  Atom *atom = lmp->atom;
-  constexpr int width = 7; // tag, x, radius, in group, density
-  std::vector<double> mine;
-  for (int i = 0; i < atom->nlocal; ++i) {
-    if (!(atom->mask[i] & porous_bit)) continue;
-    mine.insert(mine.end(), {static_cast<double>(atom->tag[i]), atom->x[i][0], atom->x[i][1],
-                             atom->x[i][2], atom->radius[i],
-                             (atom->mask[i] & group_bit) ? 1.0 : 0.0, atom->density[i]});
-  }
-  int nprocs = 1;
-  MPI_Comm_size(lmp->world, &nprocs);
-  int count = static_cast<int>(mine.size());
-  std::vector<int> counts(nprocs), offsets(nprocs, 0);
-  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, lmp->world);
-  std::partial_sum(counts.begin(), counts.end() - 1, offsets.begin() + 1);
-  std::vector<double> all(static_cast<std::size_t>(offsets.back() + counts.back()));
-  MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), offsets.data(),
-                 MPI_DOUBLE, lmp->world);
-  const std::size_t n = all.size() / width;
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(),
-            [&](std::size_t a, std::size_t b) { return all[a * width] < all[b * width]; });
-  Spheres s;
-  for (std::size_t k : order) {
-    const double *row = &all[k * width];
-    s.tag.push_back(static_cast<int>(row[0]));
-    s.position.emplace_back(row[1], row[2], row[3]);
-    s.radius.push_back(row[4]);
-    s.in_group.push_back(row[5] != 0.0);
-    s.density.push_back(row[6]);
-  }
-  return s;
-}
 
 double sphere_volume(double r) { return 4.0 / 3.0 * pi * r * r * r; }
 
@@ -192,11 +148,7 @@ FixTerzaghiDensity::FixTerzaghiDensity(LAMMPS *lmp, int narg, char **arg) : Fix(
 }
 
 FixTerzaghiDensity::~FixTerzaghiDensity() {
-  // Leave the fluid's list only if the fluid fix is still the one we joined (it may be gone).
-  if (fluid_) {
-    const int f = modify->find_fix(fluid_id_.c_str());
-    if (f >= 0 && modify->fix[f] == static_cast<Fix *>(fluid_)) fluid_->remove_coupler(this);
-  }
+  leave_fluid(lmp, fluid_, fluid_id_, this);
   memory->destroy(array_atom);
 }
 
@@ -249,9 +201,7 @@ void FixTerzaghiDensity::check_rigid_bodies() {
 
 void FixTerzaghiDensity::init() {
   resolve_porous();
-  fluid_ = find_fluid(lmp, porous_->fluid_id(), "terzaghi/density");
-  fluid_->add_coupler(this);
-  fluid_id_ = fluid_->id;
+  fluid_ = join_fluid(lmp, porous_->fluid_id(), "terzaghi/density", this, &fluid_id_);
   const auto &s = fluid_->solver().settings();
   rho_f_ = s.density;
   if (!(isph::norm(s.gravity) > 0.0))
@@ -275,16 +225,16 @@ void FixTerzaghiDensity::init() {
 
 void FixTerzaghiDensity::setup(int) {
   // Record rho_s0 of the spheres (first run) and check the settings against them.
-  const Spheres all = gather_spheres(lmp, porous_->groupbit, groupbit);
+  const GroupAtoms all = gather_group(lmp, porous_->groupbit, groupbit);
   for (std::size_t k = 0; k < all.size(); ++k) {
-    if (!all.in_group[k] || spheres_.count(all.tag[k])) continue;
+    if (!all.in_subgroup[k] || spheres_.count(all.tag[k])) continue;
     Sphere s;
     s.rho0 = all.density[k];
     s.state.density = s.rho0;
     spheres_[all.tag[k]] = s;
   }
   for (std::size_t k = 0; k < all.size(); ++k) { // by atom ID: the lowest offender is named
-    if (!all.in_group[k]) continue;
+    if (!all.in_subgroup[k]) continue;
     const int tag = all.tag[k];
     const double rho0 = spheres_[tag].rho0;
     char message[320];
@@ -349,17 +299,17 @@ void FixTerzaghiDensity::before_fluid_step(isph::FluidSolver &) {}
 // i_s and eps_s from the solver itself (grain_coupling()), not from fix isph/porous's copy, so it
 // sees this step's values whether it runs before or after the porous fix. The grains there are
 // the porous fix's group sorted by atom ID, gathered at this same DEM step (no atom has moved
-// since), which is the order gather_spheres() returns.
+// since), which is the order gather_group() returns.
 void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
   const isph::GrainCoupling &c = solver.grain_coupling();
-  const Spheres all = gather_spheres(lmp, porous_->groupbit, groupbit);
+  const GroupAtoms all = gather_group(lmp, porous_->groupbit, groupbit);
   const std::size_t n = all.size();
   if (c.porosity.size() != n || c.hydraulic_gradient.size() != n)
     throw std::runtime_error(std::string(prefix) + "the fluid holds " +
                              std::to_string(c.porosity.size()) + " grains, fix isph/porous " +
                              porous_->id + " " + std::to_string(n) + " spheres");
   for (std::size_t k = 0; k < n; ++k) { // spheres inserted since: rho_s0 is their density now
-    if (!all.in_group[k] || spheres_.count(all.tag[k])) continue;
+    if (!all.in_subgroup[k] || spheres_.count(all.tag[k])) continue;
     if (!(rho_min_ < all.density[k]))
       throw std::runtime_error(std::string(prefix) + "rho_min must be below the density of atom " +
                                std::to_string(all.tag[k]));
@@ -379,7 +329,7 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
   std::vector<std::uint8_t> active(n, 0);
   for (std::size_t k = 0; k < n; ++k) {
     volume[k] = sphere_volume(all.radius[k]);
-    if (all.in_group[k]) {
+    if (all.in_subgroup[k]) {
       was_piping[k] = spheres_[all.tag[k]].state.piping;
       active[k] = 1;
     }
@@ -426,7 +376,7 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
   double worst = -1.0;
   std::size_t worst_k = 0;
   for (std::size_t k = 0; k < n; ++k) {
-    if (!all.in_group[k]) continue;
+    if (!all.in_subgroup[k]) continue;
     Sphere &sp = spheres_[all.tag[k]];
     const double eps = c.porosity[k];
     sp.gradient = c.hydraulic_gradient[k]; // Eq. (58)

@@ -32,4 +32,19 @@ FixIsphFluid *find_fluid(LAMMPS *lmp, const std::string &id, const char *style) 
   return found;
 }
 
+FixIsphFluid *join_fluid(LAMMPS *lmp, const std::string &id, const char *style,
+                         FluidCoupler *coupler, std::string *joined_id) {
+  FixIsphFluid *fluid = find_fluid(lmp, id, style);
+  fluid->add_coupler(coupler);
+  *joined_id = fluid->id;
+  return fluid;
+}
+
+void leave_fluid(LAMMPS *lmp, FixIsphFluid *fluid, const std::string &joined_id,
+                 FluidCoupler *coupler) {
+  if (!fluid || joined_id.empty()) return;
+  const int f = lmp->modify->find_fix(joined_id.c_str());
+  if (f >= 0 && lmp->modify->fix[f] == static_cast<Fix *>(fluid)) fluid->remove_coupler(coupler);
+}
+
 } // namespace isphdem

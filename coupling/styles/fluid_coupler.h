@@ -31,4 +31,12 @@ public:
   virtual void after_fluid_step(isph::FluidSolver &solver, double dt) = 0;
 };
 
+// find_fluid, then registers `coupler` with that fluid and keeps a copy of its ID in *joined_id
+// (a coupling fix may outlive the fluid fix: unfix, destruction order).
+FixIsphFluid *join_fluid(LAMMPS_NS::LAMMPS *lmp, const std::string &id, const char *style,
+                         FluidCoupler *coupler, std::string *joined_id);
+// Unregisters `coupler` if the fix with ID joined_id is still `fluid` (for destructors).
+void leave_fluid(LAMMPS_NS::LAMMPS *lmp, FixIsphFluid *fluid, const std::string &joined_id,
+                 FluidCoupler *coupler);
+
 } // namespace isphdem

@@ -91,6 +91,7 @@ FluidSolver::FluidSolver(FluidSettings settings)
   }
   pressure_solver_ = make_pressure_solver(s.ppe_solver);
   lattice_sum_ = lattice_kernel_sum(kernel_, s.spacing);
+  lattice_moment_ = lattice_gradient_moment(kernel_, s.spacing);
   {
     // Neighbours of a site of a full lattice (the reference of the free-surface count).
     const int reach = static_cast<int>(std::ceil(s.support() / s.spacing));
@@ -920,7 +921,7 @@ void FluidSolver::estimate_added_mass(double dt) {
   const auto &s = settings_;
   const Neighbourhood nb = neighbourhood();
   const double rho = s.density;
-  const double inv_moment = 1.0 / lattice_gradient_moment(kernel_, s.spacing);
+  const double inv_moment = 1.0 / lattice_moment_;
   const int rows = static_cast<int>(ppe_particle_.size());
   std::vector<std::int64_t> block_of(particles_.size(), -1);
   for (std::size_t b = 0; b < wall_blocks_.size(); ++b)
@@ -1104,7 +1105,7 @@ void FluidSolver::couple_grains() {
 // (without, a submerged box feels 1.8 % less than its displaced weight at h = 1.2 r0).
 void FluidSolver::sum_wall_forces(double dt) {
   const auto &s = settings_;
-  const double inv_moment = 1.0 / lattice_gradient_moment(kernel_, s.spacing);
+  const double inv_moment = 1.0 / lattice_moment_;
   const Neighbourhood nb = neighbourhood();
   const double rho = s.density;
   std::vector<Vec3> force(particles_.size());

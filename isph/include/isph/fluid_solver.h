@@ -188,6 +188,7 @@ private:
   NeighbourList neighbours_;
   std::unique_ptr<PressureSolver> pressure_solver_;
   double lattice_sum_ = 1.0; // bulk summation density / rho on a perfect lattice
+  double lattice_moment_ = 1.0; // lattice_gradient_moment: B = M I on a perfect lattice
   int lattice_neighbours_ = 0; // neighbours of a site of a perfect lattice
   double eta2_ = 0.0;
   Vec3 grid_lo_, grid_hi_;
