@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
-"""Stage 1 of the breakwater: the ISPH piezo head on the spheres against the steady Darcy
-reference (scripts/seepage_reference.py), and the spheres' porosity.
+"""Plots of the breakwater. Stage 1: the ISPH piezo head on the spheres against the steady Darcy
+reference (scripts/seepage_reference.py), and the spheres' porosity. Stages 2-3 (a run whose
+dumps come with a log holding the release run): the caisson's motion, the water levels, and
+(stage 3) the piping: snapshots of the slab by piping flag and density, the front over time.
 
-    python3 plot.py [OUT_DIR]
+    python3 plot.py [OUT_DIR] [--log LOG] [--every N --dt DT]
 
-Writes OUT_DIR/head.png (normalised head h_t = (H - H_harbour)/(H_sea - H_harbour) on the
+Stage 1 writes OUT_DIR/head.png (normalised head h_t = (H - H_harbour)/(H_sea - H_harbour) on the
 spheres near mid-width against the reference, in section and along three heights) and
 OUT_DIR/porosity.png (histogram of eps_s, with the paper's 0.493 floor marked). Prints the
 share of spheres within 5 % of the head difference. The reference uses the water levels the
@@ -20,6 +22,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1] / "scripts"))
 import isph_output  # noqa: E402
 import seepage_reference  # noqa: E402
+import stages  # noqa: E402
 
 
 def read_dump(path):
@@ -57,12 +60,23 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("out", type=pathlib.Path, nargs="?", default=pathlib.Path("out_breakwater"),
                         help="the deck's output folder (default: out_breakwater)")
+    parser.add_argument("--log", type=pathlib.Path, default=None,
+                        help="the run's log (stages 2-3; default: the log.* beside OUT_DIR)")
+    parser.add_argument("--dt-dem", type=float, default=2.5e-5,
+                        help="DEM step of the run (stages 2-3: dt / every; default 2.5e-5 s)")
     args = parser.parse_args()
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     geometry = json.loads((HERE / "geometry.json").read_text())
+    if (args.out / "caisson.rigid").exists():  # stages 2-3 write the caisson's infile there
+        log = args.log
+        if log is None:
+            logs = sorted(args.out.resolve().parent.glob("log.*"), key=lambda p: p.stat().st_mtime)
+            log = logs[-1]
+        plot_movable(args.out, log, geometry, args.dt_dem, plt)
+        return
     spheres, head, ref, geo = compare(args.out, geometry)
     dh = geo["h_sea"] - geo["h_harbour"]
     ok = np.isfinite(ref)
@@ -95,6 +109,57 @@ def main():
     ax.legend()
     fig.tight_layout()
     fig.savefig(args.out / "porosity.png", dpi=120)
+
+
+def plot_movable(out, log, geometry, dt_dem, plt):
+    """Stages 2-3: motion.png (caisson slide, settlement, rotation; water levels) and, when the
+    spheres carry piping flags, piping.png (slab snapshots, front over time); summary.json."""
+    summary = stages.summarise(log, out, geometry, dt_dem)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    t = stages.thermo.read_thermo(log)
+    hold = stages.thermo.read_thermo(log, block=-2)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    axes[0].plot(t["Time"], t["v_slide"], label="slide (x)")
+    axes[0].plot(t["Time"], t["v_settle"], label="settlement")
+    axes[0].set(ylabel="cm", title="caisson (released at t = %.2f s)" % summary["t_release_s"])
+    axes[0].legend()
+    axes[1].plot(t["Time"], t["v_rotation"])
+    axes[1].set(ylabel="rotation (deg, clockwise +)")
+    for block in (hold, t):
+        axes[2].plot(block["Time"], block["f_water[11]"] - geometry["h_sea"], "C0")
+        axes[2].plot(block["Time"], block["f_water[12]"] - geometry["h_harbour"], "C1")
+    axes[2].plot([], [], "C0", label="sea level - target")
+    axes[2].plot([], [], "C1", label="harbour level - target")
+    axes[2].axhspan(-0.2, 0.2, color="0.9", label="+-2 mm")
+    axes[2].set(xlabel="t (s)", ylabel="cm")
+    axes[2].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "motion.png", dpi=120)
+    print("breakwater: " + ", ".join(f"{k} {v:.4g}" for k, v in summary.items() if isinstance(v, float)))
+    if "piped_spheres" not in summary:
+        return
+    files = [p for p in stages.dumps(out) if "f_pipe[11]" in p.read_text()[:2000]]
+    picks = [files[k] for k in sorted({0, len(files) // 3, 2 * len(files) // 3, len(files) - 1})]
+    fig, axes = plt.subplots(len(picks) + 1, 1, figsize=(9, 2.2 * len(picks) + 3))
+    for ax, path in zip(axes, picks):
+        spheres, step = stages.read_dump(path)
+        piped = spheres["f_pipe[11]"] > 0.5
+        ax.scatter(spheres["x"][~piped], spheres["z"][~piped], s=1, c="tab:blue")
+        sc = ax.scatter(spheres["x"][piped], spheres["z"][piped], s=2, c=spheres["density"][piped],
+                        cmap="autumn", vmin=1.1, vmax=1.86)
+        ax.set(xlim=(geometry["x0"], geometry["x3"]), ylim=(0, geometry["Hm"] + 2), aspect="equal",
+               title=f"t = {step * dt_dem:.2f} s: {piped.sum()} spheres piped (blue: stable)")
+        ax.axvspan(geometry["xc0"], geometry["xc1"], ymin=geometry["Hm"] / (geometry["Hm"] + 2), color="0.7")
+    fig.colorbar(sc, ax=list(axes[:-1]), label="density of piped spheres (g/cm3)")
+    front = stages.piping_front(out, dt_dem)
+    if len(front):
+        axes[-1].plot(front[:, 0], front[:, 2], "o-", label="seaward-most piped sphere")
+        axes[-1].plot(front[:, 0], front[:, 3], "s-", label="5 % quantile of piped x")
+        axes[-1].axhline(geometry["xc0"], color="k", ls=":", label="caisson faces")
+        axes[-1].axhline(geometry["xc1"], color="k", ls=":")
+        axes[-1].set(xlabel="t (s)", ylabel="x (cm)", title="piping front (the sea is at small x)")
+        axes[-1].legend(fontsize=8)
+    fig.savefig(out / "piping.png", dpi=120)
 
 
 if __name__ == "__main__":

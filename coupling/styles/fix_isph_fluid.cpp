@@ -384,10 +384,18 @@ void FixIsphFluid::report_settings() {
   std::ostringstream out;
   out << "fix isph/fluid resolved settings:\n"
       << "  effects: free-surface water"
-      << (porous_zones_.empty() ? std::string(" (porosity 1 everywhere, no coupling)")
+      << (porous_zones_.empty() ? std::string()
                                 : ", fixed porous zones (porosity Eq. (32), resistance Eq. (6)-(8), "
                                   "alpha " + std::to_string(s.alpha) + ", beta " + std::to_string(s.beta) + ")")
-      << "\n"
+      << (porous_zones_.empty() && couplers_.empty() ? " (porosity 1 everywhere, no coupling)" : "")
+      << "\n";
+  // The other effects, each once: the coupling fixes (in the order they joined) and level control.
+  for (const auto *c : couplers_) out << "  " << c->effect() << "\n";
+  for (const auto &zone : s.levels)
+    out << "  level control: water between " << zone.lo << " and " << zone.hi << " held at " << zone.level
+        << (zone.rate != 0.0 ? " rising at " + std::to_string(zone.rate) + " to " + std::to_string(zone.level_max) : std::string())
+        << "\n";
+  out
       << "  dimension " << s.dimension << ", r0 " << s.spacing << ", h " << s.h() << ", r_e "
       << s.support() << ", eta^2 " << 1e-4 * 0.25 * s.h() * s.h() << "\n"
       << "  dt_ISPH " << every_ * update->dt << " = " << every_ << " x dt_DEM " << update->dt << "\n"

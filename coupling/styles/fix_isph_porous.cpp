@@ -7,6 +7,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "group.h"
 #include "memory.h"
 #include "modify.h"
 #include "neighbor.h"
@@ -174,6 +175,14 @@ void FixIsphPorous::refresh_atom_array() {
       for (int a = 0; a < 3; ++a) row[1 + 3 * v + a] = (*fields[v])[a];
     row[13] = coupling_.piezo_head[g];
   }
+}
+
+std::string FixIsphPorous::effect() const {
+  std::string line = "grains: group " + std::string(group->names[igroup]) +
+                     " (porosity Eq. (32)-(34), (45); drag Eq. (9)-(12), (43)-(44); buoyancy Eq. (38); exchange " +
+                     (options_.exchange == isph::GrainExchange::pairwise ? "pairwise" : "paper") + ")";
+  if (options_.porosity_floor > 0.0) line += ", porosity floor " + std::to_string(options_.porosity_floor);
+  return line;
 }
 
 double FixIsphPorous::compute_vector(int n) {

@@ -34,6 +34,7 @@ public:
 
   void before_fluid_step(isph::FluidSolver &solver) override;
   void after_fluid_step(isph::FluidSolver &solver, double dt) override;
+  std::string effect() const override;
 
   // Per grain (sorted by atom ID) of the last fluid step, and where each atom ID sits there.
   const isph::GrainCoupling &coupling() const { return coupling_; }

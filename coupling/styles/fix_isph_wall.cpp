@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -78,13 +79,21 @@ void FixIsphWall::before_fluid_step(isph::FluidSolver &solver) {
   if (!added_) {
     if (atoms.size() == 0) throw std::runtime_error("isph/wall: the group has no atoms");
     const double r0 = solver.settings().spacing;
-    for (double r : atoms.radius)
-      if (std::abs(2.0 * r - r0) > 0.25 * r0) {
+    // Each wall particle stands for a volume r0^d: the atoms should sit on a lattice of spacing
+    // r0 (their diameter does not matter to the fluid). Checked on a few of them.
+    const std::size_t n = atoms.size(), samples = std::min<std::size_t>(n, 8);
+    for (std::size_t k = 0; k < samples && n > 1; ++k) {
+      const std::size_t a = k * n / samples;
+      double nearest = std::numeric_limits<double>::infinity();
+      for (std::size_t b = 0; b < n; ++b)
+        if (b != a) nearest = std::min(nearest, isph::norm(atoms.position[b] - atoms.position[a]));
+      if (std::abs(nearest - r0) > 0.25 * r0) {
         if (comm->me == 0)
-          error->warning(FLERR, "fix isph/wall: atom diameters differ from the fluid spacing r0 by "
-                                "more than r0/4; each wall particle stands for a volume r0^d");
+          error->warning(FLERR, "fix isph/wall: the atoms' spacing differs from the fluid spacing r0 "
+                                "by more than r0/4; each wall particle stands for a volume r0^d");
         break;
       }
+    }
     std::size_t removed = 0;
     block_ = solver.add_moving_walls(atoms.position, &removed);
     tags_ = atoms.tag;
@@ -161,6 +170,12 @@ void FixIsphWall::refresh_atom_array() {
     const auto it = (atom->mask[i] & groupbit) ? member_.find(atom->tag[i]) : member_.end();
     for (int a = 0; a < 3; ++a) array_atom[i][a] = it == member_.end() ? 0.0 : force_[it->second][a];
   }
+}
+
+std::string FixIsphWall::effect() const {
+  return "moving walls: group " + std::string(group->names[igroup]) +
+         " (impermeable, pressure force Eq. (52) back to the atoms; artificial added mass " +
+         std::to_string(added_mass_) + " rho_f V)";
 }
 
 double FixIsphWall::compute_vector(int n) {

@@ -51,6 +51,7 @@ public:
 
   void before_fluid_step(isph::FluidSolver &solver) override;
   void after_fluid_step(isph::FluidSolver &solver, double dt) override;
+  std::string effect() const override;
 
 private:
   void refresh_atom_array();

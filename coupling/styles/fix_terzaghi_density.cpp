@@ -478,6 +478,11 @@ void FixTerzaghiDensity::refresh_atom_array() {
   }
 }
 
+std::string FixTerzaghiDensity::effect() const {
+  return "piping: terzaghi/density on group " + std::string(group->names[igroup]) +
+         " (critical hydraulic gradient Eq. (59)-(63), density Eq. (64))";
+}
+
 double FixTerzaghiDensity::compute_vector(int n) {
   switch (n + 1) {
   case g_piping: return static_cast<double>(piping_);

@@ -41,6 +41,7 @@ public:
 
   void before_fluid_step(isph::FluidSolver &solver) override;
   void after_fluid_step(isph::FluidSolver &solver, double dt) override;
+  std::string effect() const override;
 
   struct KeywordDoc {
     const char *name, *form, *default_value, *meaning;

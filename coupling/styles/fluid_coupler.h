@@ -29,6 +29,8 @@ public:
   virtual void before_fluid_step(isph::FluidSolver &solver) = 0;
   // Called after every fluid step with the step's length.
   virtual void after_fluid_step(isph::FluidSolver &solver, double dt) = 0;
+  // One line for the fluid's resolved settings: the effect this coupler adds and its equations.
+  virtual std::string effect() const = 0;
 };
 
 // find_fluid, then registers `coupler` with that fluid and keeps a copy of its ID in *joined_id

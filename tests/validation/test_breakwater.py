@@ -5,11 +5,13 @@ import json
 import sys
 
 import numpy as np
+import pytest
 
 from conftest import ROOT, run_script
 
 sys.path.insert(0, str(ROOT / "cases" / "breakwater"))
 import plot as breakwater  # noqa: E402
+import stages  # noqa: E402
 
 CASE = ROOT / "cases" / "breakwater" / "in.breakwater"
 
@@ -31,3 +33,49 @@ def test_stage1_head_matches_darcy(isphdem, tmp_path):
     assert share >= 0.9  # the criterion: within 5 % of dh at 90 % of the spheres
     eps = spheres["f_seep[1]"]
     assert 0.45 < np.median(eps) < 0.5  # the simple cubic packing, 1 - pi/6 = 0.476, inside
+
+
+MOVABLE = {"stage": 3, "inputs": ROOT / "liggghts_inputs",
+           "mound_file": ROOT / "cases" / "breakwater" / "mound_packed.dump"}
+
+
+def test_pack_stage_runs(isphdem, tmp_path):
+    # The packing of stage pack, cut to a few steps per settling phase: the deck's path through
+    # liggghts_inputs/pack_mound.in and the write of the mound file (the full packing: ~6 min).
+    run_script(isphdem, CASE, tmp_path, variables={
+        "stage": "pack", "inputs": ROOT / "liggghts_inputs", "mound_file": "m.dump",
+        "settle_chunk": 20, "settle_max": 1, "rest_steps": 20}, timeout=900)
+    spheres, step = stages.read_dump(tmp_path / "m.dump")
+    assert step == 0 and len(spheres["x"]) > 10000  # the mound's ~17 700 grains
+
+
+def test_movable_stages_start(isphdem, tmp_path):
+    # Stage 3 for a few steps of hold and of release: the packed mound is read, the caisson
+    # built on its crest (fluid wall lattice and DEM shell in one rigid body), piping switched on.
+    run_script(isphdem, CASE, tmp_path, variables=dict(MOVABLE, t_hold=0.004, t_run=0.004, out="out",
+                                                     dump_every=2), timeout=900)
+    log = (tmp_path / "log.run").read_text(errors="replace")
+    assert "caisson bottom face at z = " in log and "wall particles of fluid water" in log
+    t = stages.thermo.read_thermo(tmp_path / "log.run")
+    assert "f_pipe[7]" in t and np.isfinite(t["v_rotation"]).all()
+    assert abs(t["v_settle"][-1]) < 0.05  # cm: 4 ms after the release the caisson has barely moved
+
+
+@pytest.mark.full
+def test_stage3_piping_starts_harbour_side_and_spreads_seaward(isphdem, tmp_path):
+    run_script(isphdem, CASE, tmp_path, variables=dict(MOVABLE, out="out"), timeout=7200)
+    geometry = json.loads((ROOT / "cases" / "breakwater" / "geometry.json").read_text())
+    summary = stages.summarise(tmp_path / "log.run", tmp_path / "out", geometry, dt_dem=2.5e-5)
+    print("breakwater stage 3:", json.dumps(summary))
+    xmid = 0.5 * (geometry["xc0"] + geometry["xc1"])
+    first = summary["first_piping"]
+    # Piping begins beneath the caisson on the harbour side: the first piping sphere lies between
+    # the caisson's centre line and the crest's harbour edge, in the top of the mound.
+    assert xmid < first["x_cm"] < geometry["x2"] and first["z_cm"] > geometry["Hm"] - 2.0
+    # ... and spreads backward, toward the sea: the seaward-most piped sphere moves to smaller x.
+    front = summary["front"]
+    assert front[-1]["x_min_cm"] < front[0]["x_min_cm"] - 2.0  # cm: 4 grain diameters
+    # The caisson rotates clockwise (harbour face down) and settles.
+    assert summary["rotation_deg"] > 0.0 and summary["settlement_cm"] > 0.0
+    # The levels held within 2 mm (the bound) after the first basin oscillation.
+    assert summary["sea_level_error_cm"] < 0.2 and summary["harbour_level_error_cm"] < 0.2

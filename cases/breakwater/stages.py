@@ -1,0 +1,101 @@
+"""Stages 2 and 3 of the breakwater (movable mound and caisson; with piping): the numbers a run
+gives, read from its log (thermo) and its sphere dumps. Used by plot.py and the tests.
+
+    summary = stages.summarise(log_path, out_dir, geometry)
+
+Thermo columns of in.breakwater (stages 2-3): time, v_slide (caisson x displacement, cm),
+v_settle (caisson centre's drop, cm), v_rotation (degrees, clockwise with the sea on the left
+positive: the harbour face goes down), v_seepage_angle (the water velocity the spheres at the
+harbour-side crest see, degrees above the horizontal), f_water[11] / f_water[12] (the sea and
+harbour levels the level zones measure), and in stage 3 f_pipe[7] (spheres that have piped),
+f_pipe[3], f_pipe[4], f_pipe[6] (time, x, z of the first piping)."""
+import pathlib
+import sys
+
+import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parents[1] / "scripts"))
+import isph_output  # noqa: E402
+import thermo  # noqa: E402
+
+
+def basin_heads(out_dir, geometry):
+    """(time, sea head, harbour head) at each fluid output: the median piezo head of the interior
+    water far from the mound (x < x0 / 2, x > (x3 + L) / 2): the water levels the mound sees."""
+    rows = []
+    x_sea, x_harbour = 0.5 * geometry["x0"], 0.5 * (geometry["x3"] + 100.0)
+    for _, time, path in isph_output.list_steps(out_dir):
+        d = isph_output.read_step(path)
+        water = (d["kind"] == 0) & (d["free_surface"] == 0)
+        x = d["position"][:, 0]
+        rows.append([time, float(np.median(d["piezo_head"][water & (x < x_sea)])),
+                     float(np.median(d["piezo_head"][water & (x > x_harbour)]))])
+    return np.array(rows)
+
+
+def read_dump(path):
+    """One LIGGGHTS custom dump: ({column: array}, timestep)."""
+    lines = path.read_text().split("\n")
+    step = int(lines[1])
+    start = next(k for k, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
+    names = lines[start].split()[2:]
+    rows = np.array([[float(v) for v in line.split()] for line in lines[start + 1:] if line.strip()])
+    return {name: rows[:, k] for k, name in enumerate(names)}, step
+
+
+def dumps(out_dir):
+    """The sphere dumps of a run, in time order."""
+    return sorted(pathlib.Path(out_dir).glob("spheres.*.dump"), key=lambda p: int(p.name.split(".")[1]))
+
+
+def piping_front(out_dir, dt_dem, levels=(0.05, 0.5)):
+    """The piping front over time from the sphere dumps that carry the has-piped flag
+    (f_pipe[11]): for each dump (time, spheres piped, x of the seaward-most piped sphere, and
+    the x where the piped spheres' x-quantiles `levels` lie; nan before any sphere has piped)."""
+    rows = []
+    for path in dumps(out_dir):
+        spheres, step = read_dump(path)
+        if "f_pipe[11]" not in spheres:
+            continue
+        piped = spheres["f_pipe[11]"] > 0.5
+        x = spheres["x"][piped]
+        quantiles = [float(np.quantile(x, q)) if x.size else np.nan for q in levels]
+        rows.append([step * dt_dem, int(piped.sum()), float(x.min()) if x.size else np.nan] + quantiles)
+    return np.array(rows)
+
+
+def summarise(log_path, out_dir, geometry, dt_dem):
+    """Numbers of a stage-2 or stage-3 run (the release run: the last thermo block)."""
+    t = thermo.read_thermo(log_path)
+    hold = thermo.read_thermo(log_path, block=-2)
+    level_sea = np.concatenate([hold["f_water[11]"], t["f_water[11]"]])
+    level_harbour = np.concatenate([hold["f_water[12]"], t["f_water[12]"]])
+    settled = np.concatenate([hold["Time"], t["Time"]]) >= 0.3  # after the first basin oscillation
+    heads = basin_heads(out_dir, geometry)
+    late = heads[:, 0] >= 0.3
+    summary = {
+        "t_release_s": float(t["Time"][0]),
+        "t_end_s": float(t["Time"][-1]),
+        "slide_cm": float(t["v_slide"][-1]),
+        "settlement_cm": float(t["v_settle"][-1]),
+        "rotation_deg": float(t["v_rotation"][-1]),
+        "seepage_angle_deg": float(np.median(t["v_seepage_angle"])),
+        # the level zones' own measure (water volume over the zone's plan area) and the basins'
+        # piezo head, against the script's levels
+        "sea_zone_error_cm": float(np.max(np.abs(level_sea[settled] - geometry["h_sea"]))),
+        "harbour_zone_error_cm": float(np.max(np.abs(level_harbour[settled] - geometry["h_harbour"]))),
+        "sea_level_error_cm": float(np.max(np.abs(heads[late, 1] - geometry["h_sea"]))),
+        "harbour_level_error_cm": float(np.max(np.abs(heads[late, 2] - geometry["h_harbour"]))),
+    }
+    if "f_pipe[7]" in t:
+        first = t["f_pipe[3]"] >= 0
+        summary["piped_spheres"] = int(t["f_pipe[7]"][-1])
+        if first.any():
+            k = int(np.argmax(first))
+            summary["first_piping"] = {"t_s": float(t["f_pipe[3]"][k]), "x_cm": float(t["f_pipe[4]"][k]),
+                                       "z_cm": float(t["f_pipe[6]"][k])}
+        front = piping_front(out_dir, dt_dem)
+        summary["front"] = [{"t_s": float(r[0]), "piped": int(r[1]), "x_min_cm": float(r[2]),
+                             "x_q05_cm": float(r[3])} for r in front if r[1] > 0]
+    return summary
