@@ -210,12 +210,10 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
   if (prepared_) throw std::logic_error("isph: porous zones must be added before the first step");
   if (!grains_.empty()) throw std::logic_error("isph: porous zones must be added before the grains");
   const double volume = (1.0 - porosity) * settings_.particle_volume();
-  if (site_porosity_.empty()) site_porosity_.assign(site_total(), 1.0);
   std::size_t added = 0;
-  for_each_site([&](std::size_t index, const Vec3 &r) {
+  for_each_site([&](std::size_t, const Vec3 &r) {
     if (!inside(r)) return;
     solids_.add(r, volume, d50);
-    site_porosity_[index] = porosity;
     ++added;
   });
   zone_points_ = solids_.size();
@@ -310,13 +308,21 @@ void FluidSolver::move_walls(std::size_t b, const std::vector<Vec3> &positions,
 // the grain diameter seen by i as the V_s W-weighted mean of the solids' diameters. Skipped in
 // scenes without solids (porosity stays 1). Floored at porosity_min (and at the grains' floor).
 // With grains, the solids' V_s W-weighted mean velocity is v_s in the relative velocity of
-// Eq. (9), and a wall particle takes the kernel average of its water neighbours' porosity: it
-// stands in for the medium next to it (see Neighbourhood::mass).
+// Eq. (9). A wall particle takes the kernel average of its water neighbours' porosity: it
+// stands in for the medium next to it (see Neighbourhood::mass). The result is also the medium
+// porosity of the apparent volumes (operator_density).
 void FluidSolver::compute_porosity() {
   if (solids_.empty()) return;
   const auto &s = settings_;
-  if (solids_moved_ || has_grains()) {
-    solid_bins_.build(solids_.position, s.box, s.support(), grid_lo_, grid_hi_);
+  // The solids within reach of each particle's own support 2 h_i (variable smoothing: up to the
+  // largest h_i, as the neighbour lists); with the fixed 2 h a particle whose h_i had grown
+  // (water that entered a zone) missed the solids beyond 2 h and saw too high a porosity.
+  double radius = s.support();
+  if (variable_smoothing())
+    for (double h : smoothing_) radius = std::max(radius, 2.0 * h);
+  if (solids_moved_ || has_grains() || radius > solid_radius_) {
+    solid_bins_.build(solids_.position, s.box, radius, grid_lo_, grid_hi_);
+    solid_radius_ = radius;
     solids_moved_ = false;
   }
   const std::size_t n = particles_.size();
@@ -324,8 +330,6 @@ void FluidSolver::compute_porosity() {
   if (grains) {
     solid_weight_.assign(n, 0.0);
     solid_velocity_.assign(n, Vec3());
-  } else {
-    update_medium_porosity();
   }
   const double floor = std::max(s.porosity_min, grains ? grain_options_.porosity_floor : 0.0);
   const Neighbourhood nb = neighbourhood();
@@ -354,7 +358,8 @@ void FluidSolver::compute_porosity() {
       solid_velocity_[i] = solid > 0.0 ? velocity / solid : Vec3();
     }
   }
-  if (!grains) return;
+  // A wall particle stands in for the medium next to it: the kernel average of its water
+  // neighbours' porosity (see Neighbourhood::mass).
 #pragma omp parallel for schedule(static)
   for (std::size_t w = 0; w < n; ++w) {
     if (!is_wall(particles_.kind[w])) continue;
@@ -380,8 +385,7 @@ void FluidSolver::prepare() {
   if (porous()) {
     compute_porosity();
     // Eq. (35)-(36): a lattice particle keeps the volume r0^d, so its mass is eps rho_f r0^d with
-    // eps the medium's porosity there: the zone's at its site (see operator_density) or, with
-    // grains, Eq. (32)'s.
+    // eps Eq. (32)'s porosity there (see operator_density).
     const double volume = settings_.particle_volume();
     for (std::size_t i = 0; i < particles_.size(); ++i)
       if (particles_.kind[i] == Kind::fluid)
@@ -443,7 +447,7 @@ double FluidSolver::own_W(std::size_t i, double r) const {
 }
 
 // Smoothing length of each particle in porous scenes: h_i = (h / r0) V_hat_i^(1/d), with the
-// apparent volume V_hat_i = m_i / (eps_i rho_f) of Eq. (36) (the medium's porosity of the last
+// apparent volume V_hat_i = m_i / (eps_i rho_f) of Eq. (36) (Eq. (32) of the last
 // step), capped at 1.6 h (and at a quarter of a periodic axis). Water that flows from open water into a porous zone keeps its mass
 // rho_f r0^d, so its apparent volume swells to r0^d / eps (Fig. 3 of the paper) and its
 // neighbours spread out: with the fixed h = 1.2 r0 a particle that entered a zone of eps 0.45
@@ -462,7 +466,7 @@ void FluidSolver::compute_smoothing() {
   smoothing_.assign(n, h0);
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
-    const double eps = site_porosity_.empty() ? particles_.porosity[i] : site_porosity(particles_.position[i]);
+    const double eps = particles_.porosity[i]; // Eq. (32) of the last step
     const double volume = particles_.mass[i] / (eps * s.density);
     smoothing_[i] = std::clamp(s.smoothing_ratio * std::pow(volume, exponent), h0, std::max(h0, cap));
   }
@@ -517,19 +521,17 @@ void FluidSolver::compute_density() {
 }
 
 // The density that turns a particle's mass into its volume in the SPH sums, Eq. (35)-(36):
-// rho_hat = eps rho_f with eps the porosity of the medium the particle sits in (the zone's own
-// value at its lattice site, 1 in open water). On the lattice every particle then has the volume
-// r0^d on both sides of a porosity jump, so the sums stay consistent there; the kernel-smoothed
-// porosity of Eq. (32) would give the particles of the transition band volumes 0.8-1.1 r0^d and
-// still water would not stay still. A wall particle stands in for the medium next to it.
+// rho_hat = eps rho_f with eps the porosity of Eq. (32) at the particle, the same eps as in the
+// position update Eq. (30), the resistance and C_r. Lattice water starts with the mass
+// eps rho_f r0^d (prepare), so every particle has the volume r0^d at the start, across a zone's
+// edge too; water that moves across the edge swells and shrinks with the kernel-smoothed eps
+// as it moves, continuously. (The zone's own porosity at the particle's lattice site, a step,
+// made the volume and the intrinsic velocity of a particle jump by 1/eps in one step as it
+// crossed the edge: each crossing jolted its neighbours' summation density by up to ~10 %, the
+// band stretched and compressed, and water at nu = 0.01 flowing through a block broke down,
+// tests/validation/test_porous_channel.py.) A wall particle stands in for the medium next to it.
 double FluidSolver::operator_density(std::size_t j) const {
   return medium_porosity_.empty() ? settings_.density : medium_porosity_[j] * settings_.density;
-}
-
-// The porosity of the zone at the lattice site nearest to x (clamped into the box, so a wall
-// particle takes the site next to it); 1 outside every zone.
-double FluidSolver::site_porosity(const Vec3 &x) const {
-  return site_porosity_.empty() ? 1.0 : site_porosity_[site_of(x)];
 }
 
 // Index of the lattice site nearest to x, clamped into the box (x fastest, as for_each_site).
@@ -543,13 +545,6 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
     stride *= static_cast<std::size_t>(count);
   }
   return index;
-}
-
-void FluidSolver::update_medium_porosity() {
-  if (site_porosity_.empty()) return;
-  medium_porosity_.resize(particles_.size());
-  for (std::size_t i = 0; i < particles_.size(); ++i)
-    medium_porosity_[i] = site_porosity(particles_.position[i]);
 }
 
 // Free surface: a particle whose kernel support is not filled by fluid and walls, i.e. whose
@@ -875,13 +870,9 @@ void FluidSolver::correct(double dt) {
   // Eq. (30): r^{n+1} = r^n + v_D^{n+1} / eps dt
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] != Kind::fluid) continue;
-    // The intrinsic velocity with the porosity of the particle's apparent volume (the medium's,
-    // see operator_density), so that the particles spread as their apparent volumes swell:
-    // with the kernel-smoothed porosity here and the zone's own in the volumes, water crossing a
-    // zone's edge was compressed in the band between the two (density error 9 % after 0.2 s in
-    // a periodic channel through a block of eps 0.45, against 0.6 %).
-    const double eps_move = medium_porosity_.empty() ? porosity[i] : medium_porosity_[i];
-    Vec3 r = s.box.wrap(particles_.position[i] + v[i] * (dt / eps_move));
+    // The intrinsic velocity with the porosity of the particle's apparent volume (see
+    // operator_density), so that the particles spread as their apparent volumes swell.
+    Vec3 r = s.box.wrap(particles_.position[i] + v[i] * (dt / porosity[i]));
     // Safeguard: the pressure keeps particles off the walls, but a free-surface particle (p = 0)
     // sliding along a wall is not held by it. One that crosses a wall face is reflected back
     // and loses its velocity into the wall; the count is reported.
@@ -1148,8 +1139,7 @@ void FluidSolver::shift(double dt) {
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
       const Vec3 r = nb.r_ij(i, j);
-      const double volume = particles_.mass[j] / (particles_.porosity[j] * s.density);
-      grad_c += nb.grad_W(i, j, r) * volume;
+      grad_c += nb.grad_W(i, j, r) * (nb.mass(i, j) / operator_density(j)); // V_j of the sums
     }
     const double speed = norm(particles_.velocity[i]) / particles_.porosity[i];
     Vec3 delta = grad_c * (-s.shifting * s.h() * speed * dt);

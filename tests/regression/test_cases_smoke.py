@@ -18,6 +18,7 @@ SHORT = {
     "dambreak_porous": {"t_end": 0.002},
     "floating_box": {"t_end": 0.003, "inputs": str(ROOT / "liggghts_inputs")},
     "darcy_channel": {"cycles": 0.02},
+    "porous_channel": {"t_end": 0.006},
     "hydrostatic": {"t_end": 0.005},
     "hydrostatic_porous": {"t_end": 0.005},
     "lobovsky": {"t_star": 0.02, "res": 30},

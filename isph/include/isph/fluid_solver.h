@@ -152,11 +152,9 @@ public:
 private:
   Neighbourhood neighbourhood() const;
   double operator_density(std::size_t j) const;
-  double site_porosity(const Vec3 &x) const;
   template <class Visit> void for_each_site(Visit &&visit) const;
   std::size_t site_total() const;
   std::size_t site_of(const Vec3 &x) const;
-  void update_medium_porosity();
   void prepare();
   void compute_porosity();
   void sort_by_cell();
@@ -201,11 +199,11 @@ private:
   // Work arrays of one step.
   std::vector<Vec3> predicted_velocity_, shift_;
   std::vector<double> beta_;
-  std::vector<double> site_porosity_;   // zone porosity per lattice site (porous scenes)
-  std::vector<double> medium_porosity_; // site porosity at each particle (porous scenes) // C_r/eps + dt (a + b |v|): the implicit momentum coefficient
+  std::vector<double> medium_porosity_; // Eq. (32) at each particle, walls: their water's (porous scenes)
   SolidPhase solids_; // fixed zones' points, then the grains (rebuilt by set_grains)
   std::size_t zone_points_ = 0; // solids_[0, zone_points_) are the fixed zones
   PointBins solid_bins_;
+  double solid_radius_ = 0.0; // search radius solid_bins_ was built with
   SolidPhase grains_;
   GrainOptions grain_options_;
   GrainCoupling grain_coupling_;
