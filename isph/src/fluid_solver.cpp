@@ -46,6 +46,36 @@ const char *axis_name(int a) { return a == 0 ? "x" : (a == 1 ? "y" : "z"); }
 
 bool is_wall(Kind k) { return k != Kind::fluid; }
 
+// Marrone, Colagrossi, Le Touze & Graziani (2010, J. Comput. Phys. 229) free-surface scan: with
+// the outward normal n = -grad C / |grad C| (grad C = sum_j V_j grad W_ij) and the point
+// T = x_i + h n, particle i faces open space unless some neighbour j lies in the "umbrella" over
+// it: |x_j - x_i| >= sqrt(2) h and |x_j - T| < h, or |x_j - x_i| < sqrt(2) h and its distance
+// from the normal axis plus |n . (x_j - T)| is below h. Returns true when a neighbour covers i.
+template <class Volume>
+bool covered_outward(const Neighbourhood &nb, std::size_t i, double h, Volume volume) {
+  Vec3 grad_c;
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    grad_c += nb.grad_W(i, j, nb.r_ij(i, j)) * volume(j);
+  }
+  const double g = norm(grad_c);
+  if (!(g > 0.0)) return true; // a full, symmetric support
+  const Vec3 normal = grad_c * (-1.0 / g);
+  const Vec3 tip = normal * h; // T - x_i
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const Vec3 r = nb.r_ij(i, nb.list[k]);
+    const double d = norm(r);
+    if (d >= std::sqrt(2.0) * h) {
+      if (norm(r - tip) < h) return true;
+    } else {
+      const double along = dot(normal, r);
+      const double across = norm(r - normal * along);
+      if (across + std::abs(along - h) < h) return true;
+    }
+  }
+  return false;
+}
+
 } // namespace
 
 FluidSolver::FluidSolver(FluidSettings settings)
@@ -554,6 +584,15 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // two rows and no interior particle. Isolated splash particles are surface particles too, so
 // they never enter the PPE with an empty row.
 //
+// In porous media (eps_i < 1) the density test alone is not enough: water that flows into a bed
+// speeds up to U/eps within the kernel-smoothed edge, and the band where its spacing grows sits
+// a few per cent below its apparent density (0.947 at the bottom of the fluidised bed in water,
+// r0 = 0.5 cm), so a whole layer inside a full periodic column was flagged (p = 0 in the middle
+// of the water), flipped back and forth and threw the pressure by several times the drive. There
+// a particle below the ratio is a free-surface particle only if nothing covers it on the side of
+// its outward normal (covered_outward, Marrone et al. 2010): the top row of a surface in a
+// porous zone is, the stretched band is not (nor, in 2-d, the row under the top row).
+//
 // A particle with fewer than a quarter of a full lattice's neighbours is a free-surface particle
 // too, whatever its density: in a porous zone a single particle of water that came in from open
 // water (mass rho r0^d against eps rho r0^d there) reaches the zone's apparent density with its
@@ -576,7 +615,12 @@ void FluidSolver::detect_free_surface() {
         count += norm(nb.r_ij(i, j)) < 2.0 * nb.h(i, j);
       }
     }
-    particles_.free_surface[i] = particles_.apparent_density[i] < ratio * target || count < fewest;
+    bool surface = particles_.apparent_density[i] < ratio * target;
+    if (surface && particles_.porosity[i] < 1.0) {
+      const double h = variable ? smoothing_[i] : settings_.h();
+      surface = !covered_outward(nb, i, h, [&](std::size_t j) { return nb.mass(i, j) / operator_density(j); });
+    }
+    particles_.free_surface[i] = surface || count < fewest;
   }
 }
 

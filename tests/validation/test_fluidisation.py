@@ -201,11 +201,13 @@ def wen_yu_umf():
 
 @pytest.mark.full
 def test_water_below_onset(isphdem, tmp_path):
-    """The same bed in water (nu = 0.01, U ~ 5 cm/s at half the onset): fails today. Once the
-    fluid particles have moved about r0 across the bed's edges, where Eq. (32)'s porosity drops
-    from 1 to 0.48 within a kernel support, their fixed mass no longer matches the apparent
-    density there; at gamma = 0.01 the probes jump by ~3e4 dyn/cm2 from 0.25 s and the bed
-    starts to move (a fixed porous zone without grains fails the same way)."""
+    """The same bed in water (nu = 0.01, U ~ 5 cm/s at half the onset): fails today, but no
+    longer by a breakdown. Before, the fluid particles that crossed the bed's edges (Eq. (32)'s
+    porosity drops from 1 to 0.48 within a kernel support) jumped in volume and speed by 1/eps,
+    a stretched layer at the bed's bottom was flagged as free surface, and the probes jumped by
+    ~3e4 dyn/cm2 from 0.25 s. Now the bed stays at rest (|v_bed| <= 0.02 cm/s after 0.1 s) and
+    the drop stays within 864-917 dyn/cm2 of the 883.5 drive over the last 0.1 s: a slow swing
+    of +-3 % against the 1 % of the viscous runs."""
     i0 = 0.5 * I_ONSET
     run_script(isphdem, CASE, tmp_path, variables={
         "inputs": INPUTS, "i0": f"{i0:.6g}", "nu": 0.01, "t_end": 0.6, "out": "out",
