@@ -8,7 +8,9 @@ v_settle (caisson centre's drop, cm), v_rotation (degrees, clockwise with the se
 positive: the harbour face goes down), v_seepage_angle (the water velocity the spheres at the
 harbour-side crest see, degrees above the horizontal), f_water[11] / f_water[12] (the sea and
 harbour levels the level zones measure), and in stage 3 f_pipe[7] (spheres that have piped),
-f_pipe[3], f_pipe[4], f_pipe[6] (time, x, z of the first piping)."""
+f_pipe[3], f_pipe[4], f_pipe[6] (time, x, z of the first piping). LIGGGHTS' thermo header names
+them without the f_ and v_ prefixes, cut to 8 characters ("water[11", "seepage_", "pipe[7]"):
+those are the keys of the thermo columns here."""
 import pathlib
 import sys
 
@@ -69,18 +71,18 @@ def summarise(log_path, out_dir, geometry, dt_dem):
     """Numbers of a stage-2 or stage-3 run (the release run: the last thermo block)."""
     t = thermo.read_thermo(log_path)
     hold = thermo.read_thermo(log_path, block=-2)
-    level_sea = np.concatenate([hold["f_water[11]"], t["f_water[11]"]])
-    level_harbour = np.concatenate([hold["f_water[12]"], t["f_water[12]"]])
+    level_sea = np.concatenate([hold["water[11"], t["water[11"]])
+    level_harbour = np.concatenate([hold["water[12"], t["water[12"]])
     settled = np.concatenate([hold["Time"], t["Time"]]) >= 0.3  # after the first basin oscillation
     heads = basin_heads(out_dir, geometry)
     late = heads[:, 0] >= 0.3
     summary = {
         "t_release_s": float(t["Time"][0]),
         "t_end_s": float(t["Time"][-1]),
-        "slide_cm": float(t["v_slide"][-1]),
-        "settlement_cm": float(t["v_settle"][-1]),
-        "rotation_deg": float(t["v_rotation"][-1]),
-        "seepage_angle_deg": float(np.median(t["v_seepage_angle"])),
+        "slide_cm": float(t["slide"][-1]),
+        "settlement_cm": float(t["settle"][-1]),
+        "rotation_deg": float(t["rotation"][-1]),
+        "seepage_angle_deg": float(np.median(t["seepage_"])),
         # the level zones' own measure (water volume over the zone's plan area) and the basins'
         # piezo head, against the script's levels
         "sea_zone_error_cm": float(np.max(np.abs(level_sea[settled] - geometry["h_sea"]))),
@@ -88,13 +90,13 @@ def summarise(log_path, out_dir, geometry, dt_dem):
         "sea_level_error_cm": float(np.max(np.abs(heads[late, 1] - geometry["h_sea"]))),
         "harbour_level_error_cm": float(np.max(np.abs(heads[late, 2] - geometry["h_harbour"]))),
     }
-    if "f_pipe[7]" in t:
-        first = t["f_pipe[3]"] >= 0
-        summary["piped_spheres"] = int(t["f_pipe[7]"][-1])
+    if "pipe[7]" in t:
+        first = t["pipe[3]"] >= 0
+        summary["piped_spheres"] = int(t["pipe[7]"][-1])
         if first.any():
             k = int(np.argmax(first))
-            summary["first_piping"] = {"t_s": float(t["f_pipe[3]"][k]), "x_cm": float(t["f_pipe[4]"][k]),
-                                       "z_cm": float(t["f_pipe[6]"][k])}
+            summary["first_piping"] = {"t_s": float(t["pipe[3]"][k]), "x_cm": float(t["pipe[4]"][k]),
+                                       "z_cm": float(t["pipe[6]"][k])}
         front = piping_front(out_dir, dt_dem)
         summary["front"] = [{"t_s": float(r[0]), "piped": int(r[1]), "x_min_cm": float(r[2]),
                              "x_q05_cm": float(r[3])} for r in front if r[1] > 0]

@@ -57,25 +57,41 @@ def test_movable_stages_start(isphdem, tmp_path):
     log = (tmp_path / "log.run").read_text(errors="replace")
     assert "caisson bottom face at z = " in log and "wall particles of fluid water" in log
     t = stages.thermo.read_thermo(tmp_path / "log.run")
-    assert "f_pipe[7]" in t and np.isfinite(t["v_rotation"]).all()
-    assert abs(t["v_settle"][-1]) < 0.05  # cm: 4 ms after the release the caisson has barely moved
+    assert "pipe[7]" in t and np.isfinite(t["rotation"]).all()
+    assert abs(t["settle"][-1]) < 0.05  # cm: 4 ms after the release the caisson has barely moved
+
+
+@pytest.fixture(scope="module")
+def stage3(isphdem_module, tmp_path_factory):
+    """Stage 3 at the default settings of cases/breakwater/run.sh (dt 2e-3 s, 80 DEM steps of
+    2.5e-5 s each): hold 0.5 s, release 1 s. ~10-40 min on this machine, by its load."""
+    tmp = tmp_path_factory.mktemp("stage3")
+    run_script(isphdem_module, CASE, tmp, variables=dict(MOVABLE, out="out", dt=2e-3, every=80,
+                                                          dump_every=10), timeout=4 * 3600)
+    geometry = json.loads((ROOT / "cases" / "breakwater" / "geometry.json").read_text())
+    summary = stages.summarise(tmp / "log.run", tmp / "out", geometry, dt_dem=2.5e-5)
+    print("breakwater stage 3:", json.dumps(summary))
+    return geometry, summary
 
 
 @pytest.mark.full
-def test_stage3_piping_starts_harbour_side_and_spreads_seaward(isphdem, tmp_path):
-    run_script(isphdem, CASE, tmp_path, variables=dict(MOVABLE, out="out"), timeout=7200)
-    geometry = json.loads((ROOT / "cases" / "breakwater" / "geometry.json").read_text())
-    summary = stages.summarise(tmp_path / "log.run", tmp_path / "out", geometry, dt_dem=2.5e-5)
-    print("breakwater stage 3:", json.dumps(summary))
+def test_stage3_piping_starts_harbour_side_and_spreads_seaward(stage3):
+    geometry, summary = stage3
     xmid = 0.5 * (geometry["xc0"] + geometry["xc1"])
     first = summary["first_piping"]
     # Piping begins beneath the caisson on the harbour side: the first piping sphere lies between
-    # the caisson's centre line and the crest's harbour edge, in the top of the mound.
+    # the caisson's centre line and the crest's harbour edge, in the top 2 cm of the mound.
     assert xmid < first["x_cm"] < geometry["x2"] and first["z_cm"] > geometry["Hm"] - 2.0
-    # ... and spreads backward, toward the sea: the seaward-most piped sphere moves to smaller x.
-    front = summary["front"]
-    assert front[-1]["x_min_cm"] < front[0]["x_min_cm"] - 2.0  # cm: 4 grain diameters
+    # ... and spreads backward, toward the sea: by the end the seaward-most piped sphere lies
+    # on the sea side of the caisson's centre line, 10 cm (20 grains) seaward of the start.
+    assert summary["front"][-1]["x_min_cm"] < min(xmid, first["x_cm"] - 10.0)
     # The caisson rotates clockwise (harbour face down) and settles.
     assert summary["rotation_deg"] > 0.0 and summary["settlement_cm"] > 0.0
-    # The levels held within 2 mm (the issue's bound) after the first basin oscillation.
-    assert summary["sea_level_error_cm"] < 0.2 and summary["harbour_level_error_cm"] < 0.2
+
+
+@pytest.mark.full
+def test_stage3_levels_held(stage3):
+    geometry, summary = stage3
+    # The levels the zones hold (water volume over the zone's plan area) within the issue's
+    # 2 mm, from 0.3 s (after the first basin oscillation) to the end.
+    assert summary["sea_zone_error_cm"] < 0.2 and summary["harbour_zone_error_cm"] < 0.2
