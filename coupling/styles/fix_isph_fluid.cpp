@@ -1,5 +1,6 @@
 #include "fix_isph_fluid.h"
 
+#include "isph/checkpoint.h"
 #include "isph/fluid_solver.h"
 #include "isph/output.h"
 
@@ -8,17 +9,21 @@
 #include "error.h"
 #include "region.h"
 #include "update.h"
+#include "write_restart.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 using namespace LAMMPS_NS;
 
@@ -85,6 +90,10 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
        "hold the water between x0 and x1 (full width, from the floor) at level z (repeatable)"},
       {"level_rate", "dz/dt zmax", "0", "the last level rises at dz/dt up to zmax (time from the start)"},
       {"probe", "x y z", "none", "pressure sensor at a point, f_ID[11], [12], ... (repeatable)"},
+      {"checkpoint", "every N file PATH", "none",
+       "every N fluid steps write the fluid state and LIGGGHTS's restart into the folder PATH.<step>, then point the link PATH at it"},
+      {"restart", "PATH", "none",
+       "start from the fluid state of checkpoint PATH (after read_restart PATH/liggghts.restart)"},
       {"output_every", "N", "0", "write HDF5/XDMF every N fluid steps (0: never)"},
       {"output_path", "dir", "isph_output", "folder of the fluid output"},
   };
@@ -107,6 +116,7 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
   }
   if (!failure.empty()) error->all(FLERR, failure.c_str());
   build_fluid(settings);
+  if (!restart_path_.empty()) read_checkpoint();
   if (output_every_ > 0) {
     // Until the fluid is decomposed over ranks (the MPI work), every rank holds the whole
     // fluid; rank 0 writes it.
@@ -281,6 +291,15 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       for (int d = 0; d < 3; ++d) probes_.push_back(number(k + d, "probe"));
       k += 3;
     }
+    else if (key == "checkpoint") {
+      if (k + 3 >= narg || std::strcmp(arg[k], "every") != 0 || std::strcmp(arg[k + 2], "file") != 0)
+        fail("keyword 'checkpoint' expects: checkpoint every N file PATH");
+      checkpoint_every_ = integer(k + 1, "checkpoint every");
+      if (checkpoint_every_ < 1) fail("keyword 'checkpoint' expects every N with N >= 1");
+      checkpoint_path_ = arg[k + 3];
+      k += 4;
+    }
+    else if (key == "restart") restart_path_ = word(k++, "restart");
     else if (key == "output_every") output_every_ = integer(k++, "output_every");
     else if (key == "output_path") output_path_ = word(k++, "output_path");
     else {
@@ -370,7 +389,10 @@ void FixIsphFluid::setup(int) {
     }
     if (!failure.empty()) error->all(FLERR, failure.c_str());
     report_settings();
-    solver_->update_neighbours_and_density();
+    // A restarted fluid starts its next step from the state as read (porosity, density and
+    // free surface of the step that wrote it); only the lists are rebuilt, for the thermo output.
+    if (solver_->restored()) solver_->rebuild_neighbours();
+    else solver_->update_neighbours_and_density();
     write_output();
     reported_ = true;
   }
@@ -460,6 +482,121 @@ void FixIsphFluid::write_output() {
   if (!failure.empty()) fail_one(failure);
 }
 
+// "; last checkpoint: ..." for the failure messages, so the user knows where to restart from.
+std::string FixIsphFluid::last_checkpoint_note() const {
+  if (checkpoint_every_ == 0 && last_checkpoint_.empty()) return "; no checkpoints (keyword 'checkpoint')";
+  if (last_checkpoint_.empty()) return "; no checkpoint written yet";
+  return "; last checkpoint: " + last_checkpoint_;
+}
+
+// Checkpoint: the folder PATH.<DEM step> gets liggghts.restart (LIGGGHTS's write_restart of this
+// step, with the per-atom and global state of the coupling fixes) and fluid.h5 (the fluid's
+// SolverState); then the link PATH is pointed at it by rename(2) of a new link over the old one,
+// the atomic step: a run killed before it leaves PATH on the previous, complete checkpoint (and
+// a stray folder), killed after it the new one. The previous folder is removed last.
+void FixIsphFluid::write_checkpoint() {
+  namespace fs = std::filesystem;
+  const bigint step = update->ntimestep;
+  const fs::path link(checkpoint_path_);
+  const fs::path folder = link.string() + "." + std::to_string(step);
+  const std::string prefix = "fix isph/fluid: checkpoint: ";
+  // Every rank takes rank 0's verdict, so a failure stops all of them with the same message.
+  auto agree = [&](std::string failure) {
+    int length = static_cast<int>(failure.size());
+    MPI_Bcast(&length, 1, MPI_INT, 0, world);
+    failure.resize(static_cast<std::size_t>(length));
+    MPI_Bcast(failure.data(), length, MPI_CHAR, 0, world);
+    if (!failure.empty()) error->all(FLERR, (prefix + failure).c_str());
+  };
+  std::string failure;
+  if (comm->me == 0) {
+    std::error_code ec;
+    if (fs::exists(fs::symlink_status(link)) && !fs::is_symlink(fs::symlink_status(link)))
+      failure = "'" + link.string() + "' exists and is not a link to a checkpoint folder";
+    else {
+      if (link.has_parent_path()) fs::create_directories(link.parent_path(), ec);
+      fs::remove_all(folder, ec); // what a run killed at this very step may have left
+      if (!fs::create_directory(folder, ec))
+        failure = "cannot create folder '" + folder.string() + "': " + ec.message();
+    }
+  }
+  agree(failure);
+  {
+    std::string name = (folder / "liggghts.restart").string();
+    LAMMPS_NS::WriteRestart writer(lmp); // the class behind write_restart, without its init()
+    writer.write(name.data());
+  }
+  if (comm->me == 0) {
+    try {
+      isph::write_checkpoint((folder / "fluid.h5").string(), *solver_, step);
+    } catch (const std::exception &e) {
+      failure = e.what();
+    }
+  }
+  agree(failure);
+  if (comm->me == 0) {
+    // Test hook (tests/regression/test_checkpoint.py): hold the complete but uncommitted
+    // checkpoint so that the test can kill the run between writing and committing.
+    // ISPHDEM_CHECKPOINT_PAUSE="<DEM step> <seconds>" pauses at that step's checkpoint only.
+    long long pause_step = -1;
+    double pause_seconds = 0.0;
+    if (const char *pause = std::getenv("ISPHDEM_CHECKPOINT_PAUSE"))
+      std::sscanf(pause, "%lld %lf", &pause_step, &pause_seconds);
+    if (pause_step == step) {
+      utils_print("fix isph/fluid: checkpoint " + folder.string() + " written, pausing before the commit\n");
+      if (screen) fflush(screen);
+      std::this_thread::sleep_for(std::chrono::duration<double>(pause_seconds));
+    }
+    std::error_code ec;
+    fs::path previous;
+    if (fs::is_symlink(fs::symlink_status(link))) previous = fs::read_symlink(link, ec);
+    const fs::path staged = link.string() + ".tmp";
+    fs::remove(staged, ec);
+    fs::create_symlink(folder.filename(), staged, ec); // relative: the set can move as a whole
+    if (!ec) fs::rename(staged, link, ec);
+    if (ec) failure = "cannot point '" + link.string() + "' at '" + folder.string() + "': " + ec.message();
+    else if (!previous.empty() && previous != folder.filename())
+      fs::remove_all(link.parent_path() / previous, ec);
+  }
+  agree(failure);
+  last_checkpoint_ = link.string() + " (" + folder.string() + ", DEM step " + std::to_string(step) +
+                     ", fluid time " + std::to_string(solver_->time()) + ")";
+  if (comm->me == 0) utils_print("fix isph/fluid: checkpoint " + last_checkpoint_ + "\n");
+}
+
+// 'restart PATH': the fluid state of a checkpoint (the folder or link PATH, or a fluid.h5 file)
+// replaces the freshly built fluid. The script reads the LIGGGHTS half first (read_restart
+// PATH/liggghts.restart), so the DEM step must be the checkpoint's.
+void FixIsphFluid::read_checkpoint() {
+  namespace fs = std::filesystem;
+  const std::string prefix = "fix isph/fluid: restart: ";
+  const fs::path given(restart_path_);
+  const fs::path file = fs::is_directory(given) ? given / "fluid.h5" : given;
+  std::string failure;
+  isph::Checkpoint checkpoint;
+  try {
+    checkpoint = isph::read_checkpoint(file.string(), solver_->settings());
+  } catch (const std::exception &e) {
+    failure = prefix + e.what();
+  }
+  if (failure.empty() && checkpoint.host_step != update->ntimestep)
+    failure = prefix + "'" + file.string() + "' holds DEM step " + std::to_string(checkpoint.host_step) +
+              ", LIGGGHTS is at step " + std::to_string(update->ntimestep) +
+              ": read_restart the liggghts.restart of the same checkpoint before this fix";
+  if (failure.empty() && checkpoint.host_step % every_ != 0)
+    failure = prefix + "DEM step " + std::to_string(checkpoint.host_step) +
+              " is not a multiple of 'every' " + std::to_string(every_);
+  if (failure.empty()) {
+    try {
+      solver_->restore(std::move(checkpoint.state));
+    } catch (const std::exception &e) {
+      failure = prefix + "'" + file.string() + "': " + e.what();
+    }
+  }
+  if (!failure.empty()) error->all(FLERR, failure.c_str());
+  last_checkpoint_ = restart_path_ + " (read at DEM step " + std::to_string(update->ntimestep) + ")";
+}
+
 // A PPE solve that stopped at its iteration limit above the tolerance: warn (the first time and
 // every 1000th) or stop, by `ppe_check`, after writing an output of the state.
 void FixIsphFluid::check_ppe() {
@@ -473,7 +610,7 @@ void FixIsphFluid::check_ppe() {
                 solver_->settings().ppe.tolerance, solver_->settings().ppe.max_iterations);
   if (ppe_failure_is_error_) {
     write_output();
-    fail_one(message);
+    fail_one(message + last_checkpoint_note());
   }
   if (ppe_warnings_++ % 1000 == 0 && comm->me == 0) error->warning(FLERR, message);
 }
@@ -509,13 +646,14 @@ void FixIsphFluid::end_of_step() {
   }
   if (!failure.empty()) {
     write_output(); // the state that failed, for inspection
-    fail_one(failure);
+    fail_one(failure + last_checkpoint_note());
   }
   wall_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ppe_iterations_ += solver_->last_step().ppe.iterations;
   check_ppe();
   check_time_step();
   if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
+  if (checkpoint_every_ > 0 && solver_->steps() % checkpoint_every_ == 0) write_checkpoint();
 }
 
 // (fluid steps per wall-clock second over the last thermo interval, seconds left in this run),

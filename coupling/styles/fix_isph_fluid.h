@@ -55,6 +55,9 @@ private:
   void write_output();
   void check_time_step();
   void check_ppe();
+  void write_checkpoint();
+  void read_checkpoint();
+  std::string last_checkpoint_note() const;
   void utils_print(const std::string &text);
   void fail_one(const std::string &message);
   std::pair<double, double> progress();
@@ -67,6 +70,10 @@ private:
   std::string output_path_ = "isph_output";
   std::vector<std::string> fill_regions_, solid_regions_;
   std::vector<double> probes_; // x y z of each pressure probe
+  int checkpoint_every_ = 0;    // in fluid steps; 0: no checkpoints
+  std::string checkpoint_path_; // the link to the last complete checkpoint folder
+  std::string last_checkpoint_; // its folder, once one is written (or read)
+  std::string restart_path_;    // checkpoint to start from ('restart')
   struct PorousZone {
     std::string region;
     double porosity, d50;

@@ -246,6 +246,8 @@ void FluidSolver::set_grains(SolidPhase grains, const GrainOptions &options) {
 }
 
 std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, std::size_t *removed) {
+  if (restored_)
+    throw std::invalid_argument("isph: restart: moving walls (fix isph/wall) cannot join a restarted fluid yet");
   if (prepared_) throw std::logic_error("isph: moving walls must be added before the first step");
   // Water closer than r0/2 to a wall particle would sit inside the body: remove it.
   const double reach = 0.5 * settings_.spacing;
@@ -1355,11 +1357,18 @@ StepReport FluidSolver::step(double dt) {
     report.free_surface_particles += particles_.free_surface[i];
     if (particles_.kind[i] != Kind::fluid) continue;
     const Vec3 &r = particles_.position[i];
-    if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z) ||
-        !std::isfinite(particles_.pressure[i]))
+    const Vec3 &v = particles_.velocity[i];
+    const auto finite = [](const Vec3 &a) {
+      return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z);
+    };
+    if (!finite(r) || !finite(v) || !std::isfinite(particles_.pressure[i])) {
+      char what[200];
+      std::snprintf(what, sizeof what, "position (%g, %g, %g), velocity (%g, %g, %g), pressure %g",
+                    r.x, r.y, r.z, v.x, v.y, v.z, particles_.pressure[i]);
       throw std::runtime_error("isph: particle " + std::to_string(particles_.id[i]) +
-                               " has a non-finite position or pressure at step " +
-                               std::to_string(steps_ + 1));
+                               " has a non-finite value at step " + std::to_string(steps_ + 1) +
+                               ": " + what);
+    }
     // A particle beyond a bounded face of the box (an open top, or through a wall's layers)
     // has left the fluid domain: stop rather than lose it.
     for (int a = 0; a < settings_.dimension; ++a) {
@@ -1385,6 +1394,88 @@ StepReport FluidSolver::step(double dt) {
   control_levels();
   last_ = report;
   return report;
+}
+
+// The solver's members that make up a SolverState, paired with their place in it: the one list
+// that state() and restore() go through.
+template <class State, class Solver, class F>
+void FluidSolver::pair_state(State &st, Solver &solver, F &&f) {
+  f(st.particles, solver.particles_);
+  f(st.time, solver.time_);
+  f(st.steps, solver.steps_);
+  f(st.next_id, solver.next_id_);
+  f(st.wall_reflections, solver.wall_reflections_);
+  f(st.particles_added, solver.particles_added_);
+  f(st.particles_removed, solver.particles_removed_);
+  f(st.levels, solver.levels_);
+  f(st.medium_porosity, solver.medium_porosity_);
+  f(st.pressure_gradient, solver.pressure_gradient_);
+  f(st.piezo_head, solver.piezo_head_);
+  f(st.hydraulic_gradient, solver.hydraulic_gradient_);
+  f(st.last_ppe, solver.last_.ppe);
+}
+
+SolverState FluidSolver::state() const {
+  if (!wall_blocks_.empty())
+    throw std::logic_error("isph: checkpoints of moving walls (fix isph/wall) are not supported yet");
+  SolverState st;
+  pair_state(st, *this, [](auto &saved, const auto &member) { saved = member; });
+  return st;
+}
+
+void FluidSolver::restore(SolverState st) {
+  if (!wall_blocks_.empty())
+    throw std::invalid_argument("isph: restart: moving walls (fix isph/wall) cannot be restored yet");
+  const Particles &p = st.particles;
+  const std::size_t n = p.size();
+  bool consistent = true;
+  st.particles.for_each_field([&](const auto &field) { consistent = consistent && field.size() == n; });
+  if (!consistent) throw std::invalid_argument("isph: restart: the particle fields differ in length");
+  // The scene this solver was built from must be the checkpoint's: same walls (built from the
+  // box faces, layers and solid regions), same water up to what the level zones moved.
+  std::size_t walls_here = 0, fluid_here = 0, walls_there = 0, fluid_there = 0;
+  for (Kind k : particles_.kind) (k == Kind::fluid ? fluid_here : walls_here)++;
+  for (Kind k : p.kind) {
+    if (k == Kind::moving_wall)
+      throw std::invalid_argument("isph: restart: the checkpoint holds moving walls, which cannot be restored yet");
+    (k == Kind::fluid ? fluid_there : walls_there)++;
+  }
+  if (walls_there != walls_here)
+    throw std::invalid_argument("isph: restart: the checkpoint has " + std::to_string(walls_there) +
+                                " wall particles, this scene " + std::to_string(walls_here) +
+                                " (walls, wall_layers, solid or the box differ)");
+  const long expected = static_cast<long>(fluid_here) + st.particles_added - st.particles_removed;
+  if (static_cast<long>(fluid_there) != expected)
+    throw std::invalid_argument(
+        "isph: restart: the checkpoint has " + std::to_string(fluid_there) +
+        " fluid particles, this scene fills " + std::to_string(fluid_here) +
+        (st.particles_added || st.particles_removed
+             ? " (+" + std::to_string(st.particles_added) + " - " + std::to_string(st.particles_removed) +
+                   " by level control = " + std::to_string(expected) + ")"
+             : std::string()) +
+        " (the fill regions or the box differ)");
+  if (st.levels.size() != settings_.levels.size() && !(st.levels.empty() && st.steps == 0))
+    throw std::invalid_argument("isph: restart: the checkpoint has " + std::to_string(st.levels.size()) +
+                                " level zones, this scene " + std::to_string(settings_.levels.size()));
+  const auto sized = [n](std::size_t size, const char *name) {
+    if (size != 0 && size != n)
+      throw std::invalid_argument(std::string("isph: restart: field ") + name + " has " +
+                                  std::to_string(size) + " values for " + std::to_string(n) + " particles");
+  };
+  sized(st.medium_porosity.size(), "medium_porosity");
+  sized(st.pressure_gradient.size(), "pressure_gradient");
+  sized(st.piezo_head.size(), "piezo_head");
+  sized(st.hydraulic_gradient.size(), "hydraulic_gradient");
+  if (!site_porosity_.empty() && st.medium_porosity.empty() && st.steps > 0)
+    throw std::invalid_argument("isph: restart: this scene has porous zones, the checkpoint no "
+                                "field medium_porosity (it was written without them)");
+  last_ = StepReport();
+  pair_state(st, *this, [](auto &saved, auto &member) { member = std::move(saved); });
+  last_.wall_reflections = wall_reflections_;
+  diagnostics_step_ = -1;
+  solids_moved_ = true;
+  prepared_ = true;
+  restored_ = true;
 }
 
 double FluidSolver::probe_pressure(const Vec3 &point) const {

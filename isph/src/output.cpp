@@ -1,6 +1,8 @@
 // Fluid output: HDF5 per step (collective MPI-IO) + XDMF temporal collection. See output.h.
 #include "isph/output.h"
 
+#include "hdf5_handle.h"
+
 #include <hdf5.h>
 
 #include <algorithm>
@@ -20,6 +22,8 @@ namespace isph {
 namespace {
 
 namespace fs = std::filesystem;
+using hdf5::Handle;
+using hdf5::QuietHdf5;
 
 const char *const kPrefix = "isph output: ";
 
@@ -45,39 +49,6 @@ void agree_on_error(MPI_Comm comm, const std::string &local_error) {
   MPI_Bcast(message.data(), length, MPI_CHAR, first, comm);
   throw std::runtime_error(message);
 }
-
-// Owns an HDF5 identifier and closes it with the matching H5?close.
-class Handle {
-public:
-  using Closer = herr_t (*)(hid_t);
-  Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
-  Handle(const Handle &) = delete;
-  Handle &operator=(const Handle &) = delete;
-  ~Handle() {
-    if (id_ >= 0) closer_(id_);
-  }
-  hid_t get() const { return id_; }
-
-private:
-  hid_t id_;
-  Closer closer_;
-};
-
-// Silences HDF5's automatic error-stack printing while alive (we report errors ourselves).
-class QuietHdf5 {
-public:
-  QuietHdf5() {
-    H5Eget_auto2(H5E_DEFAULT, &function_, &data_);
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  }
-  QuietHdf5(const QuietHdf5 &) = delete;
-  QuietHdf5 &operator=(const QuietHdf5 &) = delete;
-  ~QuietHdf5() { H5Eset_auto2(H5E_DEFAULT, function_, data_); }
-
-private:
-  H5E_auto2_t function_ = nullptr;
-  void *data_ = nullptr;
-};
 
 void check(herr_t status, const std::string &what) {
   if (status < 0) throw std::runtime_error(kPrefix + what);

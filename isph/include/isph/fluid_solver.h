@@ -69,6 +69,26 @@ struct StageTimes {
          corrector = 0.0;
 };
 
+// Everything a fluid step reads from the steps before it: the particles in their current order
+// (the order of the SPH sums, so a restarted run repeats them bit for bit), the pressure that
+// warm-starts the PPE, the porosity the smoothing lengths follow, the counters (time, steps,
+// next particle ID, level-control and wall-reflection counts) and the per-particle outputs of
+// the last step. The checkpoint file (isph/checkpoint.h) holds one of these.
+struct SolverState {
+  Particles particles;
+  double time = 0.0;
+  long steps = 0;
+  std::int64_t next_id = 0;
+  long wall_reflections = 0;
+  long particles_added = 0, particles_removed = 0;
+  std::vector<double> levels;             // measured level of each level zone
+  std::vector<double> medium_porosity;    // porous scenes: the medium's porosity per particle
+  std::vector<Vec3> pressure_gradient;    // porous scenes: <grad p> of the last corrector
+  std::vector<double> piezo_head;         // porous scenes: Eq. (56) of the last step
+  std::vector<Vec3> hydraulic_gradient;   // porous scenes: Eq. (57) of the last step
+  SolveReport last_ppe;                   // for the thermo output of the first restarted step
+};
+
 class FluidSolver {
 public:
   // Validates the settings; throws std::invalid_argument naming the bad setting.
@@ -149,7 +169,23 @@ public:
   // Rebuilds neighbour lists and densities at the current positions (for tests and output).
   void update_neighbours_and_density();
 
+  // --- Checkpoint and restart ---
+  // A copy of the state (see SolverState). Throws std::logic_error for what a restart cannot
+  // rebuild yet: moving walls (fix isph/wall).
+  SolverState state() const;
+  // Replaces this solver's particles and counters by a state saved from the same scene: this
+  // solver was built from the same input (fill, walls, solids, zones), so the state must hold
+  // the same wall particles and as many fluid particles as this fill plus those the level zones
+  // added minus those they removed. Throws std::invalid_argument naming what differs. The
+  // solver counts as prepared afterwards (masses are the state's, not recomputed).
+  void restore(SolverState state);
+  // After restore(): neighbour lists at the restored positions for the diagnostics, without
+  // recomputing the porosity, density or free surface the next step starts from.
+  void rebuild_neighbours() { build_neighbours(); }
+  bool restored() const { return restored_; }
+
 private:
+  template <class State, class Solver, class F> static void pair_state(State &st, Solver &solver, F &&f);
   Neighbourhood neighbourhood() const;
   double operator_density(std::size_t j) const;
   double site_porosity(const Vec3 &x) const;
@@ -225,6 +261,7 @@ private:
   long particles_added_ = 0, particles_removed_ = 0;
   bool solids_moved_ = false; // solid_bins_ must be rebuilt
   bool prepared_ = false;
+  bool restored_ = false;
   std::vector<double> piezo_head_;
   std::vector<Vec3> hydraulic_gradient_;
   std::vector<std::uint8_t> active_; // fluid flags handed to the neighbour search

@@ -1,5 +1,5 @@
 // Particle storage, structure of arrays. Every per-particle field is listed once in
-// for_each_field(), so reordering (cell sort), resizing and removal carry all of them.
+// for_each_named_field(), so reordering (cell sort), resizing and removal carry all of them.
 #pragma once
 
 #include "isph/vec3.h"
@@ -30,10 +30,17 @@ struct Particles {
 
   std::size_t size() const { return position.size(); }
 
+  // Calls f(name, field) for every per-particle field: the one list that sorting, resizing,
+  // removal and the checkpoint (isph/checkpoint.h) all go through.
+  template <class F> void for_each_named_field(F &&f) {
+    f("id", id); f("kind", kind); f("position", position); f("velocity", velocity);
+    f("acceleration", acceleration); f("mass", mass); f("pressure", pressure);
+    f("porosity", porosity); f("grain_diameter", grain_diameter);
+    f("apparent_density", apparent_density); f("free_surface", free_surface);
+  }
   // Calls f(field) for every per-particle field.
   template <class F> void for_each_field(F &&f) {
-    f(id); f(kind); f(position); f(velocity); f(acceleration); f(mass); f(pressure);
-    f(porosity); f(grain_diameter); f(apparent_density); f(free_surface);
+    for_each_named_field([&f](const char *, auto &field) { f(field); });
   }
 
   void resize(std::size_t n) {

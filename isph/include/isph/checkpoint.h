@@ -1,0 +1,35 @@
+// Checkpoint of the fluid: one HDF5 file holding a SolverState (fluid_solver.h) and the scene it
+// belongs to, so that a restarted run continues bit for bit and a file from another scene is
+// refused with what differs. Written by one process (the fluid is replicated on every rank);
+// the caller makes it atomic (fix isph/fluid writes into a fresh folder, then swaps a link).
+//
+// Layout (rows = particles in the solver's current order):
+//   /particles/<field>    every field of Particles (id int64, kind uint8, position N x 3, ...)
+//   /medium_porosity, /pressure_gradient, /piezo_head, /hydraulic_gradient   when non-empty
+//   /levels               measured level of each level zone
+//   attributes on "/": format, dimension, spacing, smoothing, box_lo, box_hi, periodic, walls,
+//     wall_layers (the scene), time, steps, next_id, wall_reflections, particles_added,
+//     particles_removed, ppe_iterations, ppe_residual, ppe_converged, host_step (the DEM step)
+#pragma once
+
+#include "isph/fluid_solver.h"
+#include "isph/settings.h"
+
+#include <string>
+
+namespace isph {
+
+struct Checkpoint {
+  SolverState state;
+  long long host_step = 0; // the step of the program driving the fluid (LIGGGHTS' ntimestep)
+};
+
+// Writes solver.state() to `path` (overwritten). Throws std::runtime_error naming the path.
+void write_checkpoint(const std::string &path, const FluidSolver &solver, long long host_step);
+
+// Reads a checkpoint written for a scene with these settings. Throws std::invalid_argument
+// naming the first setting or field that differs (dimension, spacing, box, walls, a missing
+// field) and std::runtime_error when the file cannot be read.
+Checkpoint read_checkpoint(const std::string &path, const FluidSettings &settings);
+
+} // namespace isph

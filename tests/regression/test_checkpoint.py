@@ -1,0 +1,136 @@
+"""Checkpoint and restart (fix isph/fluid `checkpoint every N file PATH`, `restart PATH`).
+
+A small 2-d dam break (400 water particles, r0 = 2.5 mm, dt_ISPH = 2 x 1e-4 s, 0.02 s per half): a run of 2M
+DEM steps against a run of M, a restart from its checkpoint and M more steps; a checkpoint
+killed between writing and committing; checkpoints of other scenes refused.
+"""
+import os
+import signal
+import subprocess
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import ISPHDEM, MPI_ENV, run_script
+
+M = 200  # DEM steps = 100 fluid steps
+EVERY = 40  # DEM steps between checkpoints (20 fluid steps)
+
+HEAD = """units si
+dimension 2
+atom_style atomic
+atom_modify map array sort 0 0
+boundary f f p
+"""
+BOX = """region box block 0 0.1 0 0.1 -0.5 0.5
+create_box 1 box
+mass 1 1.0
+"""
+FLUID = """timestep 1e-4
+region water block 0 ${wx} 0 0.05 -0.5 0.5
+fix water all isph/fluid spacing ${r0} rho 1000 nu 1e-6 gravity 0 -9.81 0 fill water &
+    wall xlo xhi ylo every 2 checkpoint every 20 file ${ck} ${extra}
+thermo_style custom step f_water[1] f_water[3] f_water[5] f_water[7]
+thermo 20
+run ${steps}
+"""
+FRESH = HEAD + BOX + FLUID
+RESTART = HEAD + "read_restart ${from}/liggghts.restart\n" + FLUID
+
+
+def scene(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def run(tmp_path, name, text, np=1, check=True, **variables):
+    values = {"r0": 0.0025, "wx": 0.05, "extra": "", "steps": M}
+    values.update(variables)
+    if "from" in values and values["extra"] == "":
+        values["extra"] = f"restart {values['from']}"
+    return run_script(ISPHDEM, scene(tmp_path, name, text), tmp_path, np=np, variables=values,
+                      check=check)
+
+
+def state(path):
+    with h5py.File(path, "r") as f:
+        return {k: f["particles"][k][()] for k in f["particles"]}, dict(f.attrs)
+
+
+def last_thermo(log):
+    rows = [line.split() for line in open(log, errors="replace")]
+    return [r for r in rows if len(r) == 5 and r[0].isdigit()][-1]
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_restart_continues_bit_identical(tmp_path, ranks):
+    run(tmp_path, "in.full", FRESH, np=ranks, ck="full/ck", steps=2 * M)
+    full_thermo = last_thermo(tmp_path / "log.run")
+    run(tmp_path, "in.half", FRESH, np=ranks, ck="half/ck")
+    assert os.readlink(tmp_path / "half" / "ck") == f"ck.{M}"
+    run(tmp_path, "in.restart", RESTART, np=ranks, ck="again/ck", **{"from": "half/ck"})
+    assert last_thermo(tmp_path / "log.run") == full_thermo
+    full, full_attrs = state(tmp_path / "full" / "ck" / "fluid.h5")
+    again, again_attrs = state(tmp_path / "again" / "ck" / "fluid.h5")
+    assert sorted(full) == sorted(again)
+    differ = [k for k in full if not np_equal(full[k], again[k])]
+    assert not differ, f"fields differ after the restart: {differ}"
+    assert full_attrs["time"] == again_attrs["time"]
+    assert list(full_attrs["counters"]) == list(again_attrs["counters"])
+    half, _ = state(tmp_path / "half" / "ck" / "fluid.h5")
+    by_id = lambda s: s["position"][np.argsort(s["id"])]
+    moved = np.linalg.norm(by_id(full) - by_id(half), axis=1)
+    print(f"np {ranks}: {int((full['kind'] == 0).sum())} water particles, moved up to {moved.max():.3g} m in the second "
+          f"half; positions, velocities and pressures bit-identical after the restart")
+
+
+def np_equal(a, b):
+    return a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b)
+
+
+def test_checkpoint_killed_before_its_commit_leaves_the_previous_one(tmp_path):
+    run(tmp_path, "in.full", FRESH, ck="full/ck", steps=2 * M)
+    # Kill -9 the run while its second checkpoint (step 2M) is written but not committed.
+    script = scene(tmp_path, "in.killed", FRESH)
+    cmd = [str(ISPHDEM), "-in", str(script), "-log", "log.killed", "-echo", "none",
+           "-var", "r0", "0.0025", "-var", "wx", "0.05", "-var", "extra", "",
+           "-var", "ck", "killed/ck", "-var", "steps", str(3 * M)]
+    env = dict(os.environ, **MPI_ENV, ISPHDEM_CHECKPOINT_PAUSE=f"{2 * M} 60")
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True,
+                            errors="replace")
+    for line in proc.stdout:
+        if "pausing before the commit" in line:
+            proc.send_signal(signal.SIGKILL)
+            break
+    proc.wait(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    killed = tmp_path / "killed"
+    previous = 2 * M - EVERY
+    assert os.readlink(killed / "ck") == f"ck.{previous}"  # the link still names the previous one
+    assert (killed / f"ck.{2 * M}").is_dir()  # the uncommitted folder is left behind
+    _, attrs = state(killed / "ck" / "fluid.h5")
+    assert attrs["counters"][-1] == previous
+    # The previous checkpoint restarts and continues to the uninterrupted result.
+    run(tmp_path, "in.restart", RESTART, ck="again/ck", steps=EVERY, **{"from": "killed/ck"})
+    full, _ = state(tmp_path / "full" / "ck" / "fluid.h5")
+    again, _ = state(tmp_path / "again" / "ck" / "fluid.h5")
+    assert all(np_equal(full[k], again[k]) for k in full)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"r0": 0.005}, "is of another scene: spacing 0.002500 there, 0.005000 here"),
+    ({"wx": 0.04}, "the checkpoint has 400 fluid particles, this scene fills 320"),
+    ({"extra": "restart half/ck.missing"}, "'half/ck.missing' is not an HDF5 file"),
+    ({"extra": "restart other/ck"}, f"holds DEM step {2 * M}, LIGGGHTS is at step {M}"),
+])
+def test_checkpoint_of_another_scene_is_refused(tmp_path, change, message):
+    run(tmp_path, "in.half", FRESH, ck="half/ck")
+    run(tmp_path, "in.other", FRESH, ck="other/ck", steps=2 * M)
+    proc = run(tmp_path, "in.restart", RESTART, check=False, ck="again/ck",
+               **{"from": "half/ck", **change})
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "ERROR: fix isph/fluid: restart: " in out, out[-2000:]
+    assert message in out, out[-2000:]
