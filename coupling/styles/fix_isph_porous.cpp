@@ -87,9 +87,12 @@ FixIsphPorous::FixIsphPorous(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
   peratom_flag = 1;
   size_peratom_cols = columns_;
   peratom_freq = 1;
+  restart_peratom = 1;
+  atom->add_callback(1); // pack_restart at write_restart
 }
 
 FixIsphPorous::~FixIsphPorous() {
+  atom->delete_callback(id, 1);
   leave_fluid(lmp, fluid_, fluid_found_id_, this);
   memory->destroy(array_atom);
 }
@@ -114,7 +117,11 @@ void FixIsphPorous::init() {
   }
 }
 
-void FixIsphPorous::setup(int vflag) { post_force(vflag); }
+void FixIsphPorous::setup(int vflag) {
+  in_setup_ = true;
+  post_force(vflag);
+  in_setup_ = false;
+}
 
 void FixIsphPorous::before_fluid_step(isph::FluidSolver &solver) {
   const GroupAtoms atoms = gather_group(lmp, groupbit);
@@ -130,6 +137,7 @@ void FixIsphPorous::before_fluid_step(isph::FluidSolver &solver) {
 
 void FixIsphPorous::after_fluid_step(isph::FluidSolver &solver, double) {
   coupling_ = solver.grain_coupling();
+  restored_.clear();
 }
 
 long FixIsphPorous::grain_of(int tag) const {
@@ -138,19 +146,70 @@ long FixIsphPorous::grain_of(int tag) const {
   return static_cast<long>(it->second);
 }
 
+// Drag plus buoyancy of the last fluid step on local atom i. After a restart, before the first
+// fluid step: the restart file's, and in the setup the force the checkpoint's step applied (the
+// one in the velocity-Verlet half kick of the next step in the uninterrupted run).
+isph::Vec3 FixIsphPorous::held_force(int i) const {
+  if (!restored_.empty()) {
+    const auto it = restored_.find(atom->tag[i]);
+    if (it == restored_.end()) return isph::Vec3();
+    const std::vector<double> &c = it->second.columns;
+    return in_setup_ ? it->second.applied
+                     : isph::Vec3(c[1] + c[4], c[2] + c[5], c[3] + c[6]);
+  }
+  const long g = grain_of(atom->tag[i]);
+  return g < 0 ? isph::Vec3() : coupling_.drag[g] + coupling_.buoyancy[g];
+}
+
 // The forces of the last fluid step, on the group's local atoms (every rank holds all grains).
 void FixIsphPorous::post_force(int) {
   double **f = atom->f;
   for (int i = 0; i < atom->nlocal; ++i) {
     if (!(atom->mask[i] & groupbit)) continue;
-    const long g = grain_of(atom->tag[i]);
-    if (g < 0) continue;
-    const isph::Vec3 force = coupling_.drag[g] + coupling_.buoyancy[g];
+    const isph::Vec3 force = held_force(i);
     f[i][0] += force.x;
     f[i][1] += force.y;
     f[i][2] += force.z;
   }
   refresh_atom_array();
+}
+
+// buf: count, flag (1: the atom has a coupling), the force applied at this step (drag and
+// buoyancy as refresh_atom_array() recorded them in this step's post_force), the 14 columns
+// of the last fluid step (drag and buoyancy among them: what the next steps apply).
+int FixIsphPorous::pack_restart(int i, double *buf) {
+  for (int k = 0; k < restart_values_; ++k) buf[k] = 0.0;
+  buf[0] = restart_values_;
+  if (!(atom->mask[i] & groupbit)) return restart_values_;
+  const long g = grain_of(atom->tag[i]);
+  const auto found = restored_.find(atom->tag[i]);
+  if (g < 0 && found == restored_.end()) return restart_values_;
+  buf[1] = 1.0;
+  if (i < nmax_)
+    for (int a = 0; a < 3; ++a) buf[2 + a] = array_atom[i][1 + a] + array_atom[i][4 + a];
+  if (g >= 0) {
+    const isph::Vec3 *fields[4] = {&coupling_.drag[g], &coupling_.buoyancy[g],
+                                   &coupling_.fluid_velocity[g], &coupling_.hydraulic_gradient[g]};
+    buf[5] = coupling_.porosity[g];
+    for (int v = 0; v < 4; ++v)
+      for (int a = 0; a < 3; ++a) buf[6 + 3 * v + a] = (*fields[v])[a];
+    buf[18] = coupling_.piezo_head[g];
+  } else { // a checkpoint before the restarted run's first fluid step
+    for (int c = 0; c < columns_; ++c) buf[5 + c] = found->second.columns[c];
+  }
+  return restart_values_;
+}
+
+void FixIsphPorous::unpack_restart(int nlocal, int nth) {
+  double **extra = atom->extra;
+  int m = 0;
+  for (int k = 0; k < nth; ++k) m += static_cast<int>(extra[nlocal][m]); // this fix's values
+  const double *values = &extra[nlocal][m];
+  if (values[1] == 0.0) return;
+  Restored r;
+  r.applied = isph::Vec3(values[2], values[3], values[4]);
+  r.columns.assign(values + 5, values + 5 + columns_);
+  restored_[atom->tag[nlocal]] = std::move(r);
 }
 
 // Per-atom columns f_ID[1..14]: porosity eps_s, drag (3), buoyancy (3), water velocity seen (3),
@@ -165,6 +224,12 @@ void FixIsphPorous::refresh_atom_array() {
     double *row = array_atom[i];
     for (int c = 0; c < columns_; ++c) row[c] = 0.0;
     if (!(atom->mask[i] & groupbit)) continue;
+    if (!restored_.empty()) { // read from a restart file, until the first fluid step
+      const auto it = restored_.find(atom->tag[i]);
+      if (it == restored_.end()) row[0] = 1.0;
+      else for (int c = 0; c < columns_; ++c) row[c] = it->second.columns[c];
+      continue;
+    }
     const long g = grain_of(atom->tag[i]);
     if (g < 0) { row[0] = 1.0; continue; }
     row[0] = coupling_.porosity[g];

@@ -31,6 +31,13 @@ public:
   void post_force(int vflag) override;
   double compute_vector(int n) override;
   double memory_usage() override;
+  // Restart (per atom, LIGGGHTS's restart_peratom): the force applied at the checkpoint's step
+  // and the coupling of the last fluid step, so the DEM steps before the first fluid step of a
+  // restarted run feel what they would have felt without the stop.
+  int pack_restart(int i, double *buf) override;
+  void unpack_restart(int nlocal, int nth) override;
+  int maxsize_restart() override { return restart_values_; }
+  int size_restart(int) override { return restart_values_; }
 
   void before_fluid_step(isph::FluidSolver &solver) override;
   void after_fluid_step(isph::FluidSolver &solver, double dt) override;
@@ -49,6 +56,16 @@ public:
 
 private:
   void refresh_atom_array();
+  isph::Vec3 held_force(int i) const;
+
+  // One atom's coupling read from a restart file, until the first fluid step replaces it.
+  struct Restored {
+    isph::Vec3 applied; // force added at the checkpoint's step (what the setup must add again)
+    std::vector<double> columns; // the per-atom columns f_ID[1..14] of the last fluid step
+  };
+  std::unordered_map<int, Restored> restored_;
+  bool in_setup_ = false;
+  static constexpr int restart_values_ = 1 + 1 + 3 + 14; // count, flag, applied, columns
 
   std::string fluid_id_;
   FixIsphFluid *fluid_ = nullptr;

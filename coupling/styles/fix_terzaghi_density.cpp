@@ -145,6 +145,7 @@ FixTerzaghiDensity::FixTerzaghiDensity(LAMMPS *lmp, int narg, char **arg) : Fix(
   peratom_flag = 1;
   size_peratom_cols = columns_;
   peratom_freq = 1;
+  restart_global = 1;
 }
 
 FixTerzaghiDensity::~FixTerzaghiDensity() {
@@ -289,6 +290,61 @@ void FixTerzaghiDensity::report_settings() {
   if (comm->me == 0) {
     if (screen) fputs(out.str().c_str(), screen);
     if (logfile) fputs(out.str().c_str(), logfile);
+  }
+}
+
+// Layout: [totals (10 values)] then per sphere, by atom ID, [tag, rho_s0, piping, has piped,
+// density, i_s (3), n_s (3), -i_s.n_s, i_c] (13 values).
+namespace {
+constexpr std::size_t kTotals = 10, kPerSphere = 13;
+}
+
+void FixTerzaghiDensity::write_restart(FILE *fp) {
+  std::vector<int> tags;
+  for (const auto &entry : spheres_) tags.push_back(entry.first);
+  std::sort(tags.begin(), tags.end());
+  std::vector<double> list = {static_cast<double>(tags.size()), static_cast<double>(piping_),
+                              static_cast<double>(ever_piped_), mass_lost_, margin_,
+                              first_seen_ ? 1.0 : 0.0, first_time_, first_position_.x,
+                              first_position_.y, first_position_.z};
+  for (int tag : tags) {
+    const Sphere &s = spheres_.at(tag);
+    const double values[kPerSphere] = {static_cast<double>(tag), s.rho0, s.state.piping ? 1.0 : 0.0,
+                                       s.state.has_piped ? 1.0 : 0.0, s.state.density,
+                                       s.gradient.x, s.gradient.y, s.gradient.z,
+                                       s.normal.x, s.normal.y, s.normal.z, s.outflow, s.critical};
+    list.insert(list.end(), values, values + kPerSphere);
+  }
+  if (comm->me == 0) {
+    const int bytes = static_cast<int>(list.size() * sizeof(double));
+    fwrite(&bytes, sizeof(int), 1, fp);
+    fwrite(list.data(), sizeof(double), list.size(), fp);
+  }
+}
+
+void FixTerzaghiDensity::restart(char *buf) {
+  const double *list = reinterpret_cast<const double *>(buf);
+  const std::size_t n = static_cast<std::size_t>(list[0]);
+  piping_ = static_cast<long>(list[1]);
+  ever_piped_ = static_cast<long>(list[2]);
+  mass_lost_ = list[3];
+  margin_ = list[4];
+  first_seen_ = list[5] != 0.0;
+  first_time_ = list[6];
+  first_position_ = isph::Vec3(list[7], list[8], list[9]);
+  spheres_.clear();
+  for (std::size_t k = 0; k < n; ++k) {
+    const double *v = list + kTotals + k * kPerSphere;
+    Sphere s;
+    s.rho0 = v[1];
+    s.state.piping = v[2] != 0.0;
+    s.state.has_piped = v[3] != 0.0;
+    s.state.density = v[4];
+    s.gradient = isph::Vec3(v[5], v[6], v[7]);
+    s.normal = isph::Vec3(v[8], v[9], v[10]);
+    s.outflow = v[11];
+    s.critical = v[12];
+    spheres_[static_cast<int>(v[0])] = s;
   }
 }
 

@@ -38,6 +38,10 @@ public:
   void end_of_step() override;
   double compute_vector(int n) override;
   double memory_usage() override;
+  // Restart (global: the state is replicated on every rank, keyed by atom ID): rho_s0, the
+  // piping state and the last verdict of every sphere, and the running totals.
+  void write_restart(FILE *fp) override;
+  void restart(char *buf) override;
 
   void before_fluid_step(isph::FluidSolver &solver) override;
   void after_fluid_step(isph::FluidSolver &solver, double dt) override;

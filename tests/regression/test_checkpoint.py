@@ -134,3 +134,78 @@ def test_checkpoint_of_another_scene_is_refused(tmp_path, change, message):
     assert proc.returncode != 0
     assert "ERROR: fix isph/fluid: restart: " in out, out[-2000:]
     assert message in out, out[-2000:]
+
+
+# Coupled: five spheres (d = 0.5 cm, 2.65 g/cm3) sinking in 4 cm of water of a 3-d periodic
+# column (r0 = 0.5 cm, 10 DEM steps per fluid step), the last two in contact at the start
+# (granular contact law with history), with fix isph/porous and fix terzaghi/density.
+COUPLED_HEAD = """units cgs
+atom_style granular
+atom_modify map array sort 0 0
+boundary p p f
+communicate single cutoff 1.5 vel yes
+newton off
+"""
+COUPLED_ATOMS = """region domain block 0 3 0 3 0 6
+create_box 1 domain
+create_atoms 1 single 1.1 1.3 3.0 units box
+create_atoms 1 single 2.1 1.6 2.5 units box
+create_atoms 1 single 1.5 2.2 3.5 units box
+create_atoms 1 single 0.6 0.7 2.0 units box
+create_atoms 1 single 0.6 0.7 2.48 units box
+set atom * diameter 0.5 density 2.65
+"""
+COUPLED = """pair_style gran model hooke/stiffness tangential history
+pair_coeff * *
+fix m_kn all property/global kn peratomtypepair 1 1e6
+fix m_kt all property/global kt peratomtypepair 1 1e6
+fix m_gn all property/global gamman peratomtypepair 1 1e3
+fix m_gt all property/global gammat peratomtypepair 1 1e3
+fix m_mu all property/global coefficientFriction peratomtypepair 1 0.5
+region water block 0 3 0 3 0 4
+fix water all isph/fluid spacing 0.5 rho 1 nu 0.01 gravity 0 0 -981 fill water wall zlo &
+    every 10 checkpoint every 10 file ${ck} ${extra}
+fix drag all isph/porous
+fix pipe all terzaghi/density
+fix grav all gravity 981 vector 0 0 -1
+fix move all nve/sphere
+timestep 1e-4
+variable x1 equal x[1]
+variable z1 equal z[1]
+variable x5 equal x[5]
+variable z5 equal z[5]
+variable vz5 equal vz[5]
+thermo_style custom step v_x1 v_z1 v_x5 v_z5 v_vz5 f_pipe[8] f_water[3]
+thermo_modify norm no format float %.17g
+thermo 100
+run ${steps}
+"""
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_coupled_restart_agrees(tmp_path, ranks):
+    fresh = COUPLED_HEAD + COUPLED_ATOMS + COUPLED
+    again = COUPLED_HEAD + "read_restart ${from}/liggghts.restart\n" + COUPLED
+    run(tmp_path, "in.full", fresh, np=ranks, ck="full/ck", steps=2 * M)
+    full_row = [float(v) for v in last_coupled_thermo(tmp_path / "log.run")]
+    run(tmp_path, "in.half", fresh, np=ranks, ck="half/ck")
+    proc = run(tmp_path, "in.restart", again, np=ranks, ck="again/ck", **{"from": "half/ck"})
+    # The coupling fixes' state comes back through LIGGGHTS's restart.
+    assert "Resetting per-atom state of Fix drag Style isph/porous" in proc.stdout
+    assert "Resetting global state of Fix pipe Style terzaghi/density" in proc.stdout
+    again_row = [float(v) for v in last_coupled_thermo(tmp_path / "log.run")]
+    assert full_row[0] == again_row[0] == 2 * M
+    r0 = 0.5
+    atoms = max(abs(a - b) for a, b in zip(full_row[1:5], again_row[1:5]))
+    full, _ = state(tmp_path / "full" / "ck" / "fluid.h5")
+    back, _ = state(tmp_path / "again" / "ck" / "fluid.h5")
+    water = np.abs(full["position"] - back["position"]).max()
+    print(f"np {ranks}: after {M} DEM steps past the restart, sphere positions differ by "
+          f"{atoms:.3g} cm, water positions by {water:.3g} cm (r0 = {r0} cm); "
+          f"sphere 5 moved {abs(full_row[4] - 2.48):.3g} cm")
+    assert atoms <= 1e-3 * r0 and water <= 1e-3 * r0
+
+
+def last_coupled_thermo(log):
+    rows = [line.split() for line in open(log, errors="replace")]
+    return [r for r in rows if len(r) == 8 and r[0].isdigit()][-1]
