@@ -3,6 +3,7 @@
 #include "isph/checkpoint.h"
 #include "isph/fluid_solver.h"
 #include "isph/output.h"
+#include "isph/probes.h"
 
 #include "comm.h"
 #include "domain.h"
@@ -89,7 +90,11 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"level", "x0 x1 z", "none",
        "hold the water between x0 and x1 (full width, from the floor) at level z (repeatable)"},
       {"level_rate", "dz/dt zmax", "0", "the last level rises at dz/dt up to zmax (time from the start)"},
-      {"probe", "x y z", "none", "pressure sensor at a point, f_ID[11], [12], ... (repeatable)"},
+      {"probe", "x y z", "none", "pressure sensor at a point: 1 column, p (repeatable)"},
+      {"piezometer", "x y z", "none", "piezometer at a point: 2 columns, p and piezo head Eq. (56) (repeatable)"},
+      {"wave_gauge", "x", "none", "free-surface elevation at x over the whole width: 1 column (repeatable)"},
+      {"outflow", "x", "none", "volume flux of water through the plane at x, along +x: 1 column (repeatable)"},
+      {"probe_output", "every N file PATH", "none", "CSV of the sensor columns every N fluid steps"},
       {"checkpoint", "every N file PATH", "none",
        "every N fluid steps write the fluid state and LIGGGHTS's restart into the folder PATH.<step>, then point the link PATH at it"},
       {"restart", "PATH", "none",
@@ -107,7 +112,28 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
 
   isph::FluidSettings settings;
   parse(narg, arg, settings);
-  size_vector = g_count + static_cast<int>(probes_.size() / 3 + settings.levels.size());
+  // Sensor columns, in the script's order, then the level zones' levels.
+  int counts[4] = {0, 0, 0, 0};
+  for (const Sensor &sensor : sensors_) {
+    const std::string k = std::to_string(++counts[static_cast<int>(sensor.type)]);
+    switch (sensor.type) {
+    case Sensor::Type::probe: sensor_columns_.push_back("probe" + k + "_p"); break;
+    case Sensor::Type::piezometer:
+      sensor_columns_.push_back("piezometer" + k + "_p");
+      sensor_columns_.push_back("piezometer" + k + "_head");
+      break;
+    case Sensor::Type::wave_gauge: sensor_columns_.push_back("wave_gauge" + k + "_elevation"); break;
+    case Sensor::Type::outflow: sensor_columns_.push_back("outflow" + k + "_flux"); break;
+    }
+  }
+  for (std::size_t z = 0; z < settings.levels.size(); ++z)
+    sensor_columns_.push_back("level" + std::to_string(z + 1));
+  size_vector = g_count + static_cast<int>(sensor_columns_.size());
+  if (counts[static_cast<int>(Sensor::Type::wave_gauge)] > 0) {
+    const isph::Vec3 &g = settings.gravity;
+    const bool down = settings.dimension == 2 ? (g.x == 0.0 && g.y < 0.0) : (g.x == 0.0 && g.y == 0.0 && g.z < 0.0);
+    if (!down) error->all(FLERR, "fix isph/fluid: keyword 'wave_gauge' needs gravity along -y (2-d) or -z (3-d)");
+  }
   std::string failure;
   try {
     solver_ = std::make_unique<isph::FluidSolver>(settings);
@@ -167,6 +193,16 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     while (k < narg && !is_keyword(arg[k])) list.emplace_back(arg[k++]);
     if (list.empty()) fail(std::string("keyword '") + keyword + "' expects at least one value");
     return list;
+  };
+
+  // "keyword every N file PATH"
+  auto every_file = [&](int &k, const std::string &keyword, int &every, std::string &path) {
+    if (k + 3 >= narg || std::strcmp(arg[k], "every") != 0 || std::strcmp(arg[k + 2], "file") != 0)
+      fail("keyword '" + keyword + "' expects: " + keyword + " every N file PATH");
+    every = integer(k + 1, keyword.c_str());
+    if (every < 1) fail("keyword '" + keyword + "' expects every N with N >= 1");
+    path = arg[k + 3];
+    k += 4;
   };
 
   bool have_spacing = false, have_rho = false, have_nu = false, have_gravity = false;
@@ -287,18 +323,20 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       s.levels.back().level_max = number(k + 1, "level_rate");
       k += 2;
     }
-    else if (key == "probe") {
-      for (int d = 0; d < 3; ++d) probes_.push_back(number(k + d, "probe"));
+    else if (key == "probe" || key == "piezometer") {
+      const isph::Vec3 point(number(k, key.c_str()), number(k + 1, key.c_str()), number(k + 2, key.c_str()));
+      sensors_.push_back({key == "probe" ? Sensor::Type::probe : Sensor::Type::piezometer, point});
       k += 3;
     }
-    else if (key == "checkpoint") {
-      if (k + 3 >= narg || std::strcmp(arg[k], "every") != 0 || std::strcmp(arg[k + 2], "file") != 0)
-        fail("keyword 'checkpoint' expects: checkpoint every N file PATH");
-      checkpoint_every_ = integer(k + 1, "checkpoint every");
-      if (checkpoint_every_ < 1) fail("keyword 'checkpoint' expects every N with N >= 1");
-      checkpoint_path_ = arg[k + 3];
-      k += 4;
+    else if (key == "wave_gauge" || key == "outflow") {
+      const double x = number(k++, key.c_str());
+      if (x < domain->boxlo[0] || x > domain->boxhi[0])
+        fail("keyword '" + key + "': x " + arg[k - 1] + " lies outside the box");
+      sensors_.push_back({key == "wave_gauge" ? Sensor::Type::wave_gauge : Sensor::Type::outflow,
+                          isph::Vec3(x, 0.0, 0.0)});
     }
+    else if (key == "probe_output") every_file(k, "probe_output", probe_every_, probe_file_);
+    else if (key == "checkpoint") every_file(k, "checkpoint", checkpoint_every_, checkpoint_path_);
     else if (key == "restart") restart_path_ = word(k++, "restart");
     else if (key == "output_every") output_every_ = integer(k++, "output_every");
     else if (key == "output_path") output_path_ = word(k++, "output_path");
@@ -394,6 +432,7 @@ void FixIsphFluid::setup(int) {
     if (solver_->restored()) solver_->rebuild_neighbours();
     else solver_->update_neighbours_and_density();
     write_output();
+    start_probe_file();
     reported_ = true;
   }
 }
@@ -653,6 +692,7 @@ void FixIsphFluid::end_of_step() {
   check_ppe();
   check_time_step();
   if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
+  if (probe_every_ > 0 && solver_->steps() % probe_every_ == 0) write_probe_row();
   if (checkpoint_every_ > 0 && solver_->steps() % checkpoint_every_ == 0) write_checkpoint();
 }
 
@@ -710,16 +750,79 @@ double FixIsphFluid::compute_vector(int n) {
   case g_steps_per_second: return progress().first;
   case g_time_left: return progress().second;
   default: {
-    const std::size_t probe = static_cast<std::size_t>(n - g_count);
-    if (3 * probe + 2 >= probes_.size()) { // after the probes: the level zones' water levels
-      const std::size_t zone = probe - probes_.size() / 3;
-      const auto &levels = solver_->levels();
-      return zone < levels.size() ? levels[zone] : 0.0;
+    const std::size_t column = static_cast<std::size_t>(n - g_count);
+    const auto &values = sensor_values();
+    return column < values.size() ? values[column] : 0.0;
+  }
+  }
+}
+
+// The sensors' columns after the last fluid step, evaluated once per step.
+const std::vector<double> &FixIsphFluid::sensor_values() {
+  if (sensor_step_ == solver_->steps() && sensor_values_.size() == sensor_columns_.size())
+    return sensor_values_;
+  sensor_values_.clear();
+  for (const Sensor &sensor : sensors_) {
+    switch (sensor.type) {
+    case Sensor::Type::probe: sensor_values_.push_back(isph::pressure_at(*solver_, sensor.point)); break;
+    case Sensor::Type::piezometer:
+      sensor_values_.push_back(isph::pressure_at(*solver_, sensor.point));
+      sensor_values_.push_back(isph::piezo_head_at(*solver_, sensor.point));
+      break;
+    case Sensor::Type::wave_gauge:
+      sensor_values_.push_back(isph::surface_elevation(*solver_, sensor.point.x));
+      break;
+    case Sensor::Type::outflow: sensor_values_.push_back(isph::volume_flux(*solver_, sensor.point.x)); break;
     }
-    return solver_->probe_pressure(
-        isph::Vec3(probes_[3 * probe], probes_[3 * probe + 1], probes_[3 * probe + 2]));
   }
+  for (std::size_t z = 0; z < solver_->settings().levels.size(); ++z) {
+    const auto &levels = solver_->levels();
+    sensor_values_.push_back(z < levels.size() ? levels[z] : 0.0);
   }
+  sensor_step_ = solver_->steps();
+  return sensor_values_;
+}
+
+// The CSV of 'probe_output': a header, then one row per N fluid steps. A restarted run keeps
+// the rows up to its DEM step and drops those a stopped run wrote past its checkpoint.
+void FixIsphFluid::start_probe_file() {
+  if (probe_every_ == 0 || comm->me != 0) return;
+  std::vector<std::string> kept;
+  if (solver_->restored()) {
+    std::ifstream old(probe_file_);
+    std::string line;
+    while (std::getline(old, line)) {
+      const bool header = kept.empty();
+      if (header || std::atoll(line.c_str()) <= update->ntimestep) kept.push_back(line);
+    }
+  }
+  std::ofstream file(probe_file_, std::ios::trunc);
+  if (!file) fail_one("fix isph/fluid: probe_output: cannot write '" + probe_file_ + "'");
+  if (kept.empty()) {
+    file << "step,time";
+    for (const auto &name : sensor_columns_) file << "," << name;
+    file << "\n";
+  }
+  for (const auto &line : kept) file << line << "\n";
+  if (!solver_->restored()) {
+    file.close();
+    write_probe_row();
+  }
+}
+
+void FixIsphFluid::write_probe_row() {
+  if (probe_every_ == 0 || comm->me != 0) return; // the fluid is whole on rank 0
+  const auto &values = sensor_values();
+  std::ofstream file(probe_file_, std::ios::app);
+  char cell[32];
+  file << update->ntimestep;
+  std::snprintf(cell, sizeof cell, ",%.12g", solver_->time());
+  file << cell;
+  for (double v : values) {
+    std::snprintf(cell, sizeof cell, ",%.12g", v);
+    file << cell;
+  }
+  file << "\n";
 }
 
 } // namespace isphdem

@@ -10,6 +10,8 @@
 #include "fix.h"
 #include "fluid_coupler.h"
 
+#include "isph/vec3.h"
+
 #include <chrono>
 #include <memory>
 #include <utility>
@@ -69,7 +71,21 @@ private:
   int output_every_ = 0;      // in fluid steps; 0: no output
   std::string output_path_ = "isph_output";
   std::vector<std::string> fill_regions_, solid_regions_;
-  std::vector<double> probes_; // x y z of each pressure probe
+  // Flume instruments (isph/probes.h), in the order of the script: each adds its columns to
+  // the thermo globals after g_count, and to the CSV of 'probe_output'.
+  struct Sensor {
+    enum class Type { probe, piezometer, wave_gauge, outflow } type;
+    isph::Vec3 point; // the point (probe, piezometer) or x in point.x (wave gauge, outflow)
+  };
+  std::vector<Sensor> sensors_;
+  std::vector<std::string> sensor_columns_; // column names, the level zones' levels last
+  std::vector<double> sensor_values_;       // of fluid step sensor_step_
+  long sensor_step_ = -1;
+  int probe_every_ = 0;                     // CSV row every N fluid steps; 0: no file
+  std::string probe_file_;
+  const std::vector<double> &sensor_values();
+  void start_probe_file();
+  void write_probe_row();
   int checkpoint_every_ = 0;    // in fluid steps; 0: no checkpoints
   std::string checkpoint_path_; // the link to the last complete checkpoint folder
   std::string last_checkpoint_; // its folder, once one is written (or read)

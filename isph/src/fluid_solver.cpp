@@ -1478,21 +1478,6 @@ void FluidSolver::restore(SolverState st) {
   restored_ = true;
 }
 
-double FluidSolver::probe_pressure(const Vec3 &point) const {
-  double sum = 0.0, weight = 0.0;
-  const double reach2 = settings_.support() * settings_.support();
-  for (std::size_t j = 0; j < particles_.size(); ++j) {
-    const Vec3 r = settings_.box.minimum_image(particles_.position[j] - point);
-    const double r2 = norm2(r);
-    if (r2 >= reach2) continue;
-    const double w = kernel_.value(std::sqrt(r2)) * particles_.mass[j] /
-                     (particles_.porosity[j] * settings_.density);
-    sum += w * particles_.pressure[j];
-    weight += w;
-  }
-  return weight > 0.0 ? sum / weight + dot(settings_.mean_pressure_gradient, point) : 0.0;
-}
-
 // Water volume: a particle with a complete kernel support (neither itself nor any neighbour on
 // the free surface) counts eps m / <rho_hat> (the water in its apparent volume m / <rho_hat>), so
 // compression and expansion of the bulk show; the surface band, where the summation density is

@@ -36,6 +36,12 @@ def run_fix(isphdem, tmp_path, fix_args, np=1):
     (GOOD + " wall top", "keyword 'wall' expects faces among xlo xhi ylo yhi zlo zhi"),
     (GOOD + " ppe_solver magic", "keyword 'ppe_solver' expects one of isph-cg eigen-cg"),
     (GOOD.replace("gravity 0 -9.81 0", "gravity 0 -9.81 1"), "gz must be 0"),
+    (GOOD + " checkpoint 10 ck", "keyword 'checkpoint' expects: checkpoint every N file PATH"),
+    (GOOD + " checkpoint every 0 file ck", "keyword 'checkpoint' expects every N with N >= 1"),
+    (GOOD + " probe_output every 5", "keyword 'probe_output' expects: probe_output every N file PATH"),
+    (GOOD + " wave_gauge 0.5", "keyword 'wave_gauge': x 0.5 lies outside the box"),
+    (GOOD.replace("gravity 0 -9.81 0", "gravity -9.81 0 0") + " wave_gauge 0.05",
+     "keyword 'wave_gauge' needs gravity along -y (2-d) or -z (3-d)"),
 ])
 def test_bad_input_is_refused_with_a_clear_message(isphdem, tmp_path, fix_args, message):
     proc = run_fix(isphdem, tmp_path, fix_args)

@@ -161,10 +161,8 @@ public:
   long steps() const { return steps_; }
   const StepReport &last_step() const { return last_; }
 
-  // Pressure at a point: the Shepard-normalised kernel average sum p_j V_j W / sum V_j W over
-  // fluid and wall particles within r_e (a pressure sensor; on a wall face it averages the fluid
-  // and the wall particles' extrapolated pressures). 0 where no particle is within reach.
-  double probe_pressure(const Vec3 &point) const;
+  // The axis along -g, or -1 when gravity is not along an axis of the box (or points up).
+  int up_axis() const;
 
   // Rebuilds neighbour lists and densities at the current positions (for tests and output).
   void update_neighbours_and_density();
@@ -214,7 +212,6 @@ private:
   bool variable_smoothing() const;
   double own_W(std::size_t i, double r) const;
   void compute_smoothing();
-  int up_axis() const;
   double measure_level(const LevelZone &zone, std::vector<std::size_t> *members) const;
   void control_levels();
 
