@@ -95,6 +95,7 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"wave_gauge", "x", "none", "free-surface elevation at x over the whole width: 1 column (repeatable)"},
       {"outflow", "x", "none", "volume flux of water through the plane at x, along +x: 1 column (repeatable)"},
       {"probe_output", "every N file PATH", "none", "CSV of the sensor columns every N fluid steps"},
+      {"progress", "N", "0", "print simulated time, fluid steps per second and the time left every N fluid steps (0: never)"},
       {"checkpoint", "every N file PATH", "none",
        "every N fluid steps write the fluid state and LIGGGHTS's restart into the folder PATH.<step>, then point the link PATH at it"},
       {"restart", "PATH", "none",
@@ -338,6 +339,10 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     else if (key == "probe_output") every_file(k, "probe_output", probe_every_, probe_file_);
     else if (key == "checkpoint") every_file(k, "checkpoint", checkpoint_every_, checkpoint_path_);
     else if (key == "restart") restart_path_ = word(k++, "restart");
+    else if (key == "progress") {
+      progress_every_ = integer(k++, "progress");
+      if (progress_every_ < 0) fail("keyword 'progress' expects N >= 0");
+    }
     else if (key == "output_every") output_every_ = integer(k++, "output_every");
     else if (key == "output_path") output_path_ = word(k++, "output_path");
     else {
@@ -435,6 +440,7 @@ void FixIsphFluid::setup(int) {
     start_probe_file();
     reported_ = true;
   }
+  progress(); // the rate of the first progress line and thermo column counts from here
 }
 
 void FixIsphFluid::report_settings() {
@@ -693,6 +699,7 @@ void FixIsphFluid::end_of_step() {
   check_time_step();
   if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
   if (probe_every_ > 0 && solver_->steps() % probe_every_ == 0) write_probe_row();
+  if (progress_every_ > 0 && solver_->steps() % progress_every_ == 0) print_progress();
   if (checkpoint_every_ > 0 && solver_->steps() % checkpoint_every_ == 0) write_checkpoint();
 }
 
@@ -712,6 +719,23 @@ std::pair<double, double> FixIsphFluid::progress() {
   const double dem_steps_left = static_cast<double>(update->laststep - update->ntimestep);
   const double fluid_steps_left = dem_steps_left / every_;
   return {steps_per_second_, steps_per_second_ > 0.0 ? fluid_steps_left / steps_per_second_ : 0.0};
+}
+
+// One line for long runs (keyword 'progress'): where the run is in DEM steps and simulated time,
+// the rate over the interval since the last evaluation, and the wall-clock time left at that rate.
+void FixIsphFluid::print_progress() {
+  const auto [rate, left] = progress();
+  if (comm->me != 0) return;
+  const double dt = every_ * update->dt;
+  const double end_time = solver_->time() + (update->laststep - update->ntimestep) / every_ * dt;
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "fix isph/fluid progress: DEM step " BIGINT_FORMAT " of " BIGINT_FORMAT
+                ", fluid step %ld, time %.6g of %.6g, %.3g fluid steps/s, %.3g s left\n",
+                update->ntimestep, update->laststep, solver_->steps(), solver_->time(), end_time,
+                rate, left);
+  utils_print(line);
+  if (screen) fflush(screen);
 }
 
 // Where the fluid's time went since the start, printed after each run (benchmarks parse it).

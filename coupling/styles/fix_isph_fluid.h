@@ -63,6 +63,7 @@ private:
   void utils_print(const std::string &text);
   void fail_one(const std::string &message);
   std::pair<double, double> progress();
+  void print_progress();
 
   std::unique_ptr<isph::FluidSolver> solver_;
   std::vector<FluidCoupler *> couplers_;
@@ -86,6 +87,7 @@ private:
   const std::vector<double> &sensor_values();
   void start_probe_file();
   void write_probe_row();
+  int progress_every_ = 0;      // print a progress line every N fluid steps; 0: none
   int checkpoint_every_ = 0;    // in fluid steps; 0: no checkpoints
   std::string checkpoint_path_; // the link to the last complete checkpoint folder
   std::string last_checkpoint_; // its folder, once one is written (or read)

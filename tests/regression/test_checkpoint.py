@@ -64,13 +64,19 @@ def last_thermo(log):
     return [r for r in rows if len(r) == 5 and r[0].isdigit()][-1]
 
 
-@pytest.mark.parametrize("ranks", [1, 2])
-def test_restart_continues_bit_identical(tmp_path, ranks):
-    run(tmp_path, "in.full", FRESH, np=ranks, ck="full/ck", steps=2 * M)
+# A level-control zone over the reservoir (x < 2 cm) holds it at 10 cm by adding particles as
+# the column collapses: the checkpoint carries the particles it added and the next ID.
+LEVEL = "level 0 0.02 0.1"
+
+
+@pytest.mark.parametrize("ranks, extra", [(1, ""), (2, ""), (1, LEVEL)])
+def test_restart_continues_bit_identical(tmp_path, ranks, extra):
+    run(tmp_path, "in.full", FRESH, np=ranks, ck="full/ck", steps=2 * M, extra=extra)
     full_thermo = last_thermo(tmp_path / "log.run")
-    run(tmp_path, "in.half", FRESH, np=ranks, ck="half/ck")
+    run(tmp_path, "in.half", FRESH, np=ranks, ck="half/ck", extra=extra)
     assert os.readlink(tmp_path / "half" / "ck") == f"ck.{M}"
-    run(tmp_path, "in.restart", RESTART, np=ranks, ck="again/ck", **{"from": "half/ck"})
+    run(tmp_path, "in.restart", RESTART, np=ranks, ck="again/ck",
+        **{"from": "half/ck", "extra": f"{extra} restart half/ck"})
     assert last_thermo(tmp_path / "log.run") == full_thermo
     full, full_attrs = state(tmp_path / "full" / "ck" / "fluid.h5")
     again, again_attrs = state(tmp_path / "again" / "ck" / "fluid.h5")
@@ -80,10 +86,13 @@ def test_restart_continues_bit_identical(tmp_path, ranks):
     assert full_attrs["time"] == again_attrs["time"]
     assert list(full_attrs["counters"]) == list(again_attrs["counters"])
     half, _ = state(tmp_path / "half" / "ck" / "fluid.h5")
-    by_id = lambda s: s["position"][np.argsort(s["id"])]
-    moved = np.linalg.norm(by_id(full) - by_id(half), axis=1)
-    print(f"np {ranks}: {int((full['kind'] == 0).sum())} water particles, moved up to {moved.max():.3g} m in the second "
-          f"half; positions, velocities and pressures bit-identical after the restart")
+    common = np.intersect1d(full["id"], half["id"])
+    def at(s):  # positions of the particles both states hold, by ID
+        return s["position"][np.argsort(s["id"])][np.isin(np.sort(s["id"]), common)]
+    moved = np.linalg.norm(at(full) - at(half), axis=1)
+    print(f"np {ranks} {extra}: {int((full['kind'] == 0).sum())} water particles "
+          f"({full_attrs['counters'][3]} added by level control), moved up to "
+          f"{moved.max():.3g} m in the second half; every field bit-identical after the restart")
 
 
 def np_equal(a, b):

@@ -118,3 +118,12 @@ def test_particle_leaving_the_domain_stops_the_run(isphdem, tmp_path):
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0
     assert "left the fluid domain at (" in out, out[-2000:]
+
+
+def test_progress_line_every_n_fluid_steps(isphdem, tmp_path):
+    proc = run_fix(isphdem, tmp_path, GOOD + " progress 1")
+    lines = [l for l in proc.stdout.splitlines() if l.startswith("fix isph/fluid progress:")]
+    assert len(lines) == 2, proc.stdout[-2000:]
+    assert lines[-1].startswith("fix isph/fluid progress: DEM step 2 of 2, fluid step 2, "
+                                "time 0.0002 of 0.0002, ")
+    assert lines[-1].endswith(" fluid steps/s, 0 s left")

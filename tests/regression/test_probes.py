@@ -53,7 +53,7 @@ run 500
     thermo = [line.split() for line in open(tmp_path / "log.run")]
     thermo = [r for r in thermo if len(r) == 9 and r[0] == "500"][-1]
     assert [float(v) for v in thermo[1:]] == [float(last[k]) for k in list(last)[2:]]
-    # The head sits 0.6-0.8 % below the still level at r0 = 5 mm (0.06 and -0.18 % at 2.5 mm):
+    # The head sits 0.6-0.8 % below the still level at r0 = 5 mm (+0.06 and -0.17 % at 2.5 mm):
     # p = 0 holds at the top row's centres, half a spacing below the water's top.
     g = 9.81
     for k, y in ((1, 0.05), (2, 0.1)):
