@@ -153,6 +153,7 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
       std::string output_failure;
       try {
         output_ = std::make_unique<isph::OutputWriter>(output_path_, "fluid", comm_out);
+        if (solver_->restored()) output_->adopt_steps(solver_->steps()); // the series so far
       } catch (const std::exception &e) {
         output_failure = std::string("fix isph/fluid: output_path: ") + e.what();
       }

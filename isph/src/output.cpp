@@ -353,6 +353,64 @@ void OutputWriter::write(const Particles &p, std::size_t count, double time, lon
   agree_on_error(comm_, error);
 }
 
+void OutputWriter::adopt_steps(long up_to) {
+  std::string error;
+  const std::string prefix = basename_ + "_";
+  std::error_code ec;
+  for (const auto &entry : fs::directory_iterator(directory_, ec)) {
+    const std::string name = entry.path().filename().string();
+    long step = -1;
+    if (name.size() != prefix.size() + 11 || name.compare(0, prefix.size(), prefix) != 0 ||
+        name.compare(name.size() - 3, 3, ".h5") != 0 ||
+        std::sscanf(name.c_str() + prefix.size(), "%ld", &step) != 1 || step > up_to)
+      continue;
+    try {
+      QuietHdf5 quiet;
+      Handle file(check_id(H5Fopen(entry.path().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT),
+                           "cannot open '" + entry.path().string() + "'"),
+                  H5Fclose);
+      StepRecord record{step, 0.0, name, 0, {}};
+      Handle time(check_id(H5Aopen(file.get(), "time", H5P_DEFAULT), "no time in '" + name + "'"),
+                  H5Aclose);
+      check(H5Aread(time.get(), H5T_NATIVE_DOUBLE, &record.time), "time of '" + name + "'");
+      // The datasets in the order write() makes them, extra fields after the fixed ones.
+      std::vector<std::string> names;
+      H5Literate(file.get(), H5_INDEX_NAME, H5_ITER_NATIVE, nullptr,
+                 [](hid_t, const char *n, const H5L_info_t *, void *out) -> herr_t {
+                   static_cast<std::vector<std::string> *>(out)->push_back(n);
+                   return 0;
+                 },
+                 &names);
+      const auto rank_of = [](const std::string &n) {
+        const auto at = std::find(kReservedNames.begin(), kReservedNames.end(), n);
+        return static_cast<std::size_t>(at - kReservedNames.begin());
+      };
+      std::stable_sort(names.begin(), names.end(),
+                       [&](const std::string &a, const std::string &b) { return rank_of(a) < rank_of(b); });
+      for (const std::string &n : names) {
+        Handle set(check_id(H5Dopen2(file.get(), n.c_str(), H5P_DEFAULT), "dataset " + n), H5Dclose);
+        Handle space(check_id(H5Dget_space(set.get()), "dataspace of " + n), H5Sclose);
+        Handle type(check_id(H5Dget_type(set.get()), "type of " + n), H5Tclose);
+        hsize_t dims[2] = {0, 1};
+        const int rank = H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+        if (n == "id") record.count = dims[0];
+        if (n == "vertex" || n == "position") continue;
+        const bool real = H5Tget_class(type.get()) == H5T_FLOAT;
+        const int size = static_cast<int>(H5Tget_size(type.get()));
+        record.fields.push_back({n, real ? "Float" : (size == 1 ? "UChar" : "Int"), size,
+                                 rank == 2 ? static_cast<int>(dims[1]) : 1});
+      }
+      auto at = std::lower_bound(steps_.begin(), steps_.end(), step,
+                                 [](const StepRecord &r, long s) { return r.step < s; });
+      if (at == steps_.end() || at->step != step) steps_.insert(at, std::move(record));
+    } catch (const std::exception &e) {
+      error = e.what();
+      break;
+    }
+  }
+  agree_on_error(comm_, error);
+}
+
 void OutputWriter::write_xdmf() const {
   std::ostringstream x;
   x << "<?xml version=\"1.0\" ?>\n"

@@ -7,12 +7,13 @@ killed between writing and committing; checkpoints of other scenes refused.
 import os
 import signal
 import subprocess
+import sys
 
 import h5py
 import numpy as np
 import pytest
 
-from conftest import ISPHDEM, MPI_ENV, run_script
+from conftest import ISPHDEM, MPI_ENV, ROOT, run_script
 
 M = 200  # DEM steps = 100 fluid steps
 EVERY = 40  # DEM steps between checkpoints (20 fluid steps)
@@ -218,3 +219,18 @@ def test_coupled_restart_agrees(tmp_path, ranks):
 def last_coupled_thermo(log):
     rows = [line.split() for line in open(log, errors="replace")]
     return [r for r in rows if len(r) == 8 and r[0].isdigit()][-1]
+
+
+def test_restarted_output_series_stays_whole(tmp_path):
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from isph_output import read_xdmf
+    out = "output_every 20 output_path {}"
+    run(tmp_path, "in.full", FRESH, ck="full/ck", steps=2 * M, extra=out.format("o_full"))
+    run(tmp_path, "in.half", FRESH, ck="half/ck", extra=out.format("o"))
+    run(tmp_path, "in.restart", RESTART, ck="again/ck",
+        **{"from": "half/ck", "extra": out.format("o") + " restart half/ck"})
+    full = [(step, time) for step, time, _ in read_xdmf(tmp_path / "o_full" / "fluid.xdmf")]
+    again = [(step, time) for step, time, _ in read_xdmf(tmp_path / "o" / "fluid.xdmf")]
+    assert len(full) == 2 * M // 2 // 20 + 1
+    assert again == full
+    assert (tmp_path / "o_full" / "fluid.xdmf").read_text() == (tmp_path / "o" / "fluid.xdmf").read_text()

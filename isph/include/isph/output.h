@@ -58,6 +58,12 @@ public:
              const std::vector<ScalarField> &scalars = {},
              const std::vector<VectorField> &vectors = {});
 
+  // A restarted run's writer: lists in the XDMF file the steps <= up_to already in the
+  // directory (the files of this basename), so that the time series stays whole; steps a stopped
+  // run wrote beyond its checkpoint are left out (and overwritten when the run gets there).
+  // Collective; every rank reads the files' metadata. Throws std::runtime_error on a bad file.
+  void adopt_steps(long up_to);
+
   // Path of the HDF5 file of the last write ("" before the first).
   std::string last_file() const;
   // Path of the XDMF file.
