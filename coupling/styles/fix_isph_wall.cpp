@@ -1,6 +1,7 @@
 #include "fix_isph_wall.h"
 
 #include "atom_exchange.h"
+#include "restart_buffer.h"
 #include "fix_isph_fluid.h"
 
 #include "isph/fluid_solver.h"
@@ -44,6 +45,7 @@ FixIsphWall::FixIsphWall(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg
   }
   vector_flag = 1;
   size_vector = 5; // total pressure force on the group, added mass M_a (z), M_s applied
+  restart_global = 1;
   global_freq = 1;
   extvector = 0;
   peratom_flag = 1;
@@ -69,9 +71,27 @@ void FixIsphWall::init() {
                          modify->fix[i]->id + "), which sums the forces it applies")
                             .c_str());
   }
+  // In a run's setup the fixes add their forces in the order they are defined, so a force fix
+  // defined after this one escapes the scaling by 1/(1 + s) in the setup (only there: in a step,
+  // final_integrate comes after every post_force). It shifts the first step of every run, and
+  // a restarted run from the uninterrupted one (4e-4 cm after 200 steps of a floating block).
+  for (int i = me + 1; i < modify->nfix && comm->me == 0 && !order_checked_; ++i) {
+    const std::string style = modify->fix[i]->style;
+    if (style.compare(0, 5, "rigid") == 0 || style.compare(0, 11, "multisphere") == 0) break;
+    if (modify->fmask[i] & LAMMPS_NS::FixConst::POST_FORCE)
+      error->warning(FLERR, ("fix isph/wall: fix " + std::string(modify->fix[i]->id) + " (" + style +
+                             ") adds forces after this fix: define it before fix isph/wall, so "
+                             "that the first step of a run scales its force too")
+                                .c_str());
+  }
+  order_checked_ = true;
 }
 
-void FixIsphWall::setup(int) { apply_forces(); }
+void FixIsphWall::setup(int) {
+  if (replay_) apply_forces(previous_force_, previous_ratio_);
+  else apply_forces();
+  replay_ = false;
+}
 
 void FixIsphWall::before_fluid_step(isph::FluidSolver &solver) {
   const GroupAtoms atoms = gather_group(lmp, groupbit);
@@ -97,6 +117,29 @@ void FixIsphWall::before_fluid_step(isph::FluidSolver &solver) {
     base_mass_ = added_mass_ * solver.settings().density * volume;
     mass_ratio_ = group_mass_ > 0.0 ? base_mass_ / group_mass_ : 0.0;
     added_ = true;
+    if (!restored_.empty()) { // a restart: the state of the checkpoint's step
+      const double *v = restored_.data();
+      const std::size_t n = static_cast<std::size_t>(v[0]);
+      if (n != tags_.size())
+        throw std::runtime_error("isph/wall: the restart file holds " + std::to_string(n) +
+                                 " atoms of the block, the group " + std::to_string(tags_.size()));
+      mass_ratio_ = v[1];
+      previous_ratio_ = v[2];
+      applied_ = v[3];
+      estimated_ = isph::Vec3(v[4], v[5], v[6]);
+      total_ = isph::Vec3(v[7], v[8], v[9]);
+      force_.resize(n);
+      previous_force_.resize(n);
+      for (std::size_t k = 0; k < n; ++k) {
+        const double *a = v + restart_header + k * restart_per_atom;
+        if (static_cast<int>(a[0]) != tags_[k])
+          throw std::runtime_error("isph/wall: the restart file's block is another set of atoms");
+        force_[k] = isph::Vec3(a[1], a[2], a[3]);
+        previous_force_[k] = isph::Vec3(a[4], a[5], a[6]);
+      }
+      restored_.clear();
+      replay_ = true;
+    }
     if (comm->me == 0 && removed > 0) {
       const std::string text = "fix isph/wall: removed " + std::to_string(removed) +
                                " water particles inside the wall atoms\n";
@@ -119,6 +162,8 @@ void FixIsphWall::before_fluid_step(isph::FluidSolver &solver) {
 }
 
 void FixIsphWall::after_fluid_step(isph::FluidSolver &solver, double) {
+  previous_force_ = force_;
+  previous_ratio_ = mass_ratio_;
   force_ = solver.wall_forces(block_);
   total_ = isph::Vec3();
   for (const auto &f : force_) total_ += f;
@@ -136,16 +181,18 @@ void FixIsphWall::after_fluid_step(isph::FluidSolver &solver, double) {
 
 void FixIsphWall::final_integrate() { apply_forces(); }
 
+void FixIsphWall::apply_forces() { apply_forces(force_, mass_ratio_); }
+
 // f_k <- (f_k + F_k^n) / (1 + s), mu_k = s m_k: the atom's share of the body equation
 // (m + M_s) a = F_other + F^n (header).
-void FixIsphWall::apply_forces() {
+void FixIsphWall::apply_forces(const std::vector<isph::Vec3> &forces, double mass_ratio) {
   double **f = atom->f;
-  const double scale = 1.0 / (1.0 + mass_ratio_);
+  const double scale = 1.0 / (1.0 + mass_ratio);
   for (int i = 0; i < atom->nlocal; ++i) {
     if (!(atom->mask[i] & groupbit)) continue;
     const auto it = member_.find(atom->tag[i]);
     if (it == member_.end()) continue;
-    const isph::Vec3 &force = force_[it->second];
+    const isph::Vec3 force = it->second < forces.size() ? forces[it->second] : isph::Vec3();
     for (int a = 0; a < 3; ++a) f[i][a] = (f[i][a] + force[a]) * scale;
   }
   refresh_atom_array();
@@ -168,6 +215,28 @@ double FixIsphWall::compute_vector(int n) {
   if (n == 3) return estimated_.z;
   if (n == 4) return applied_;
   return 0.0;
+}
+
+// Layout: [atoms n, mass ratio s, s before the last fluid step, M_s, M_a (3), total force (3)],
+// then per atom of the block (by atom ID) [tag, force (3), force before the last step (3)].
+void FixIsphWall::write_restart(FILE *fp) {
+  std::vector<double> list = {static_cast<double>(tags_.size()), mass_ratio_, previous_ratio_,
+                              applied_, estimated_.x, estimated_.y, estimated_.z,
+                              total_.x, total_.y, total_.z};
+  for (std::size_t k = 0; k < tags_.size(); ++k) {
+    const isph::Vec3 now = k < force_.size() ? force_[k] : isph::Vec3();
+    const isph::Vec3 before = k < previous_force_.size() ? previous_force_[k] : isph::Vec3();
+    const double values[restart_per_atom] = {static_cast<double>(tags_[k]), now.x, now.y, now.z,
+                                             before.x, before.y, before.z};
+    list.insert(list.end(), values, values + restart_per_atom);
+  }
+  write_restart_values(fp, comm->me, list);
+}
+
+void FixIsphWall::restart(char *buf) {
+  const double *list = restart_values(buf);
+  const std::size_t n = static_cast<std::size_t>(list[0]);
+  restored_.assign(list, list + restart_header + n * restart_per_atom);
 }
 
 double FixIsphWall::memory_usage() { return static_cast<double>(nmax_) * 3 * sizeof(double); }

@@ -48,6 +48,11 @@ public:
   void final_integrate() override;
   double compute_vector(int n) override;
   double memory_usage() override;
+  // Restart (global, the block is replicated on every rank): the pressure forces and the
+  // artificial added mass of the last fluid step, and those applied at the checkpoint's step
+  // (replayed by the restarted run's setup, as fix isph/porous does).
+  void write_restart(FILE *fp) override;
+  void restart(char *buf) override;
 
   void before_fluid_step(isph::FluidSolver &solver) override;
   void after_fluid_step(isph::FluidSolver &solver, double dt) override;
@@ -55,6 +60,7 @@ public:
 private:
   void refresh_atom_array();
   void apply_forces();
+  void apply_forces(const std::vector<isph::Vec3> &forces, double mass_ratio);
 
   std::string fluid_id_;
   FixIsphFluid *fluid_ = nullptr;
@@ -71,6 +77,12 @@ private:
   isph::Vec3 estimated_;                 // M_a of the last fluid step, per axis
   double applied_ = 0.0;                 // M_s of the last fluid step
   isph::Vec3 total_;
+  std::vector<isph::Vec3> previous_force_; // applied before the last fluid step, with
+  double previous_ratio_ = 0.0;            // this mass ratio
+  std::vector<double> restored_;           // the restart buffer, until the block is attached
+  bool order_checked_ = false;             // the warning on the fix order is given once
+  bool replay_ = false;                    // the setup applies previous_force_ (restart)
+  static constexpr std::size_t restart_header = 10, restart_per_atom = 7;
   int nmax_ = 0;
 };
 

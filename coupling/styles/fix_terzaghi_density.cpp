@@ -1,6 +1,7 @@
 #include "fix_terzaghi_density.h"
 
 #include "atom_exchange.h"
+#include "restart_buffer.h"
 
 #include "fix_isph_fluid.h"
 #include "fix_isph_porous.h"
@@ -315,15 +316,11 @@ void FixTerzaghiDensity::write_restart(FILE *fp) {
                                        s.normal.x, s.normal.y, s.normal.z, s.outflow, s.critical};
     list.insert(list.end(), values, values + kPerSphere);
   }
-  if (comm->me == 0) {
-    const int bytes = static_cast<int>(list.size() * sizeof(double));
-    fwrite(&bytes, sizeof(int), 1, fp);
-    fwrite(list.data(), sizeof(double), list.size(), fp);
-  }
+  write_restart_values(fp, comm->me, list);
 }
 
 void FixTerzaghiDensity::restart(char *buf) {
-  const double *list = reinterpret_cast<const double *>(buf);
+  const double *list = restart_values(buf);
   const std::size_t n = static_cast<std::size_t>(list[0]);
   piping_ = static_cast<long>(list[1]);
   ever_piped_ = static_cast<long>(list[2]);

@@ -147,7 +147,7 @@ void write_checkpoint(const std::string &path, const FluidSolver &solver, long l
   write_attribute<std::int64_t>(
       file.get(), "counters",
       {st.steps, st.next_id, st.wall_reflections, st.particles_added, st.particles_removed,
-       st.last_ppe.iterations, st.last_ppe.converged, host_step});
+       st.last_ppe.iterations, st.last_ppe.converged, host_step, st.removed_by_walls});
   Handle group(check_id(H5Gcreate2(file.get(), "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                         "cannot create group particles in '" + path + "'"),
                H5Gclose);
@@ -160,6 +160,20 @@ void write_checkpoint(const std::string &path, const FluidSolver &solver, long l
   if (!st.piezo_head.empty()) write_field(file.get(), "piezo_head", st.piezo_head, path);
   if (!st.hydraulic_gradient.empty())
     write_field(file.get(), "hydraulic_gradient", st.hydraulic_gradient, path);
+  if (!st.moving_walls.empty()) { // the blocks' IDs and sizes, their forces end to end
+    std::vector<std::int64_t> first, count;
+    std::vector<Vec3> force, added_mass;
+    for (const auto &block : st.moving_walls) {
+      first.push_back(block.first_id);
+      count.push_back(static_cast<std::int64_t>(block.force.size()));
+      force.insert(force.end(), block.force.begin(), block.force.end());
+      added_mass.push_back(block.added_mass);
+    }
+    write_field(file.get(), "moving_walls_first_id", first, path);
+    write_field(file.get(), "moving_walls_count", count, path);
+    write_field(file.get(), "moving_walls_force", force, path);
+    write_field(file.get(), "moving_walls_added_mass", added_mass, path);
+  }
   check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "cannot flush '" + path + "'");
 }
 
@@ -192,7 +206,7 @@ Checkpoint read_checkpoint(const std::string &path, const FluidSettings &setting
   SolverState &st = c.state;
   st.time = read_attribute<double>(file.get(), "time", 1, path)[0];
   st.last_ppe.residual = read_attribute<double>(file.get(), "ppe_residual", 1, path)[0];
-  const auto counters = read_attribute<std::int64_t>(file.get(), "counters", 8, path);
+  const auto counters = read_attribute<std::int64_t>(file.get(), "counters", 9, path);
   st.steps = counters[0];
   st.next_id = counters[1];
   st.wall_reflections = counters[2];
@@ -201,6 +215,7 @@ Checkpoint read_checkpoint(const std::string &path, const FluidSettings &setting
   st.last_ppe.iterations = static_cast<int>(counters[5]);
   st.last_ppe.converged = counters[6] != 0;
   c.host_step = counters[7];
+  st.removed_by_walls = counters[8];
   if (H5Lexists(file.get(), "particles", H5P_DEFAULT) <= 0)
     throw std::invalid_argument(kPrefix + std::string("'") + path + "' has no particles group");
   Handle group(check_id(H5Gopen2(file.get(), "particles", H5P_DEFAULT), "cannot open particles"),
@@ -213,6 +228,27 @@ Checkpoint read_checkpoint(const std::string &path, const FluidSettings &setting
   read_field(file.get(), "pressure_gradient", st.pressure_gradient, false, path);
   read_field(file.get(), "piezo_head", st.piezo_head, false, path);
   read_field(file.get(), "hydraulic_gradient", st.hydraulic_gradient, false, path);
+  std::vector<std::int64_t> first, count;
+  std::vector<Vec3> force, added_mass;
+  read_field(file.get(), "moving_walls_first_id", first, false, path);
+  if (!first.empty()) {
+    read_field(file.get(), "moving_walls_count", count, true, path);
+    read_field(file.get(), "moving_walls_force", force, true, path);
+    read_field(file.get(), "moving_walls_added_mass", added_mass, true, path);
+    std::size_t total = 0;
+    for (auto n : count) total += static_cast<std::size_t>(n);
+    if (count.size() != first.size() || added_mass.size() != first.size() || force.size() != total)
+      throw std::invalid_argument(kPrefix + std::string("'") + path + "': the moving-wall fields disagree in size");
+    std::size_t at = 0;
+    for (std::size_t b = 0; b < first.size(); ++b) {
+      SolverState::MovingWalls block;
+      block.first_id = first[b];
+      block.force.assign(force.begin() + static_cast<long>(at), force.begin() + static_cast<long>(at + count[b]));
+      block.added_mass = added_mass[b];
+      at += static_cast<std::size_t>(count[b]);
+      st.moving_walls.push_back(std::move(block));
+    }
+  }
   return c;
 }
 

@@ -246,8 +246,18 @@ void FluidSolver::set_grains(SolidPhase grains, const GrainOptions &options) {
 }
 
 std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, std::size_t *removed) {
-  if (restored_)
-    throw std::invalid_argument("isph: restart: moving walls (fix isph/wall) cannot join a restarted fluid yet");
+  if (restored_) { // the state holds the blocks, with the water around them already removed
+    if (walls_claimed_ >= wall_blocks_.size())
+      throw std::invalid_argument("isph: restart: the checkpoint holds " + std::to_string(wall_blocks_.size()) +
+                                  " moving-wall blocks, this scene adds more");
+    const std::size_t b = walls_claimed_++;
+    if (wall_blocks_[b].force.size() != positions.size())
+      throw std::invalid_argument("isph: restart: moving-wall block " + std::to_string(b + 1) + " has " +
+                                  std::to_string(wall_blocks_[b].force.size()) + " particles in the checkpoint, " +
+                                  std::to_string(positions.size()) + " atoms here");
+    if (removed) *removed = 0;
+    return b;
+  }
   if (prepared_) throw std::logic_error("isph: moving walls must be added before the first step");
   // Water closer than r0/2 to a wall particle would sit inside the body: remove it.
   const double reach = 0.5 * settings_.spacing;
@@ -262,6 +272,7 @@ std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, st
     if (!inside) keep.push_back(static_cast<std::uint32_t>(i));
   }
   if (removed) *removed = particles_.size() - keep.size();
+  removed_by_walls_ += static_cast<long>(particles_.size() - keep.size());
   particles_.reorder(keep);
   particles_.resize(keep.size());
   WallBlock block;
@@ -1304,6 +1315,10 @@ void FluidSolver::control_levels() {
 
 StepReport FluidSolver::step(double dt) {
   if (!(dt > 0.0)) throw std::invalid_argument("isph: time step must be > 0");
+  if (restored_ && walls_claimed_ != wall_blocks_.size())
+    throw std::invalid_argument("isph: restart: the checkpoint holds " + std::to_string(wall_blocks_.size()) +
+                                " moving-wall blocks (fix isph/wall), this scene moves " +
+                                std::to_string(walls_claimed_));
   StepReport report;
   auto t0 = Clock::now();
   // 1. Neighbour search, with a cell sort now and then for memory locality.
@@ -1413,19 +1428,20 @@ void FluidSolver::pair_state(State &st, Solver &solver, F &&f) {
   f(st.piezo_head, solver.piezo_head_);
   f(st.hydraulic_gradient, solver.hydraulic_gradient_);
   f(st.last_ppe, solver.last_.ppe);
+  f(st.removed_by_walls, solver.removed_by_walls_);
 }
 
 SolverState FluidSolver::state() const {
-  if (!wall_blocks_.empty())
-    throw std::logic_error("isph: checkpoints of moving walls (fix isph/wall) are not supported yet");
   SolverState st;
   pair_state(st, *this, [](auto &saved, const auto &member) { saved = member; });
+  for (const WallBlock &block : wall_blocks_)
+    st.moving_walls.push_back({block.first_id, block.force, block.added_mass});
   return st;
 }
 
 void FluidSolver::restore(SolverState st) {
-  if (!wall_blocks_.empty())
-    throw std::invalid_argument("isph: restart: moving walls (fix isph/wall) cannot be restored yet");
+  if (!wall_blocks_.empty() || prepared_)
+    throw std::logic_error("isph: restart: restore a solver right after building it");
   const Particles &p = st.particles;
   const std::size_t n = p.size();
   bool consistent = true;
@@ -1433,25 +1449,31 @@ void FluidSolver::restore(SolverState st) {
   if (!consistent) throw std::invalid_argument("isph: restart: the particle fields differ in length");
   // The scene this solver was built from must be the checkpoint's: same walls (built from the
   // box faces, layers and solid regions), same water up to what the level zones moved.
-  std::size_t walls_here = 0, fluid_here = 0, walls_there = 0, fluid_there = 0;
+  std::size_t walls_here = 0, fluid_here = 0, walls_there = 0, fluid_there = 0, moving = 0;
   for (Kind k : particles_.kind) (k == Kind::fluid ? fluid_here : walls_here)++;
   for (Kind k : p.kind) {
-    if (k == Kind::moving_wall)
-      throw std::invalid_argument("isph: restart: the checkpoint holds moving walls, which cannot be restored yet");
-    (k == Kind::fluid ? fluid_there : walls_there)++;
+    if (k == Kind::moving_wall) ++moving;
+    else (k == Kind::fluid ? fluid_there : walls_there)++;
   }
+  std::size_t in_blocks = 0;
+  for (const auto &block : st.moving_walls) in_blocks += block.force.size();
+  if (moving != in_blocks)
+    throw std::invalid_argument("isph: restart: the checkpoint's moving-wall blocks list " +
+                                std::to_string(in_blocks) + " particles, it holds " + std::to_string(moving));
   if (walls_there != walls_here)
     throw std::invalid_argument("isph: restart: the checkpoint has " + std::to_string(walls_there) +
                                 " wall particles, this scene " + std::to_string(walls_here) +
                                 " (walls, wall_layers, solid or the box differ)");
-  const long expected = static_cast<long>(fluid_here) + st.particles_added - st.particles_removed;
+  const long expected = static_cast<long>(fluid_here) + st.particles_added - st.particles_removed -
+                        st.removed_by_walls;
   if (static_cast<long>(fluid_there) != expected)
     throw std::invalid_argument(
         "isph: restart: the checkpoint has " + std::to_string(fluid_there) +
         " fluid particles, this scene fills " + std::to_string(fluid_here) +
-        (st.particles_added || st.particles_removed
+        (st.particles_added || st.particles_removed || st.removed_by_walls
              ? " (+" + std::to_string(st.particles_added) + " - " + std::to_string(st.particles_removed) +
-                   " by level control = " + std::to_string(expected) + ")"
+                   " by level control, - " + std::to_string(st.removed_by_walls) +
+                   " under moving walls = " + std::to_string(expected) + ")"
              : std::string()) +
         " (the fill regions or the box differ)");
   if (st.levels.size() != settings_.levels.size() && !(st.levels.empty() && st.steps == 0))
@@ -1471,6 +1493,15 @@ void FluidSolver::restore(SolverState st) {
                                 "field medium_porosity (it was written without them)");
   last_ = StepReport();
   pair_state(st, *this, [](auto &saved, auto &member) { member = std::move(saved); });
+  for (auto &walls : st.moving_walls) {
+    WallBlock block;
+    block.first_id = walls.first_id;
+    block.force = std::move(walls.force);
+    block.added_mass = walls.added_mass;
+    wall_blocks_.push_back(std::move(block));
+  }
+  locate_moving_walls();
+  walls_claimed_ = 0;
   last_.wall_reflections = wall_reflections_;
   diagnostics_step_ = -1;
   solids_moved_ = true;

@@ -121,7 +121,7 @@ def test_checkpoint_killed_before_its_commit_leaves_the_previous_one(tmp_path):
     assert os.readlink(killed / "ck") == f"ck.{previous}"  # the link still names the previous one
     assert (killed / f"ck.{2 * M}").is_dir()  # the uncommitted folder is left behind
     _, attrs = state(killed / "ck" / "fluid.h5")
-    assert attrs["counters"][-1] == previous
+    assert attrs["counters"][7] == previous  # the DEM step
     # The previous checkpoint restarts and continues to the uninterrupted result.
     run(tmp_path, "in.restart", RESTART, ck="again/ck", steps=EVERY, **{"from": "killed/ck"})
     full, _ = state(tmp_path / "full" / "ck" / "fluid.h5")
@@ -149,6 +149,14 @@ def test_checkpoint_of_another_scene_is_refused(tmp_path, change, message):
 # Coupled: five spheres (d = 0.5 cm, 2.65 g/cm3) sinking in 4 cm of water of a 3-d periodic
 # column (r0 = 0.5 cm, 10 DEM steps per fluid step), the last two in contact at the start
 # (granular contact law with history), with fix isph/porous and fix terzaghi/density.
+CONTACT = """pair_style gran model hooke/stiffness tangential history
+pair_coeff * *
+fix m_kn all property/global kn peratomtypepair 1 1e6
+fix m_kt all property/global kt peratomtypepair 1 1e6
+fix m_gn all property/global gamman peratomtypepair 1 1e3
+fix m_gt all property/global gammat peratomtypepair 1 1e3
+fix m_mu all property/global coefficientFriction peratomtypepair 1 0.5
+"""
 COUPLED_HEAD = """units cgs
 atom_style granular
 atom_modify map array sort 0 0
@@ -165,14 +173,7 @@ create_atoms 1 single 0.6 0.7 2.0 units box
 create_atoms 1 single 0.6 0.7 2.48 units box
 set atom * diameter 0.5 density 2.65
 """
-COUPLED = """pair_style gran model hooke/stiffness tangential history
-pair_coeff * *
-fix m_kn all property/global kn peratomtypepair 1 1e6
-fix m_kt all property/global kt peratomtypepair 1 1e6
-fix m_gn all property/global gamman peratomtypepair 1 1e3
-fix m_gt all property/global gammat peratomtypepair 1 1e3
-fix m_mu all property/global coefficientFriction peratomtypepair 1 0.5
-region water block 0 3 0 3 0 4
+COUPLED = CONTACT + """region water block 0 3 0 3 0 4
 fix water all isph/fluid spacing 0.5 rho 1 nu 0.01 gravity 0 0 -981 fill water wall zlo &
     every 10 checkpoint every 10 file ${ck} ${extra}
 fix drag all isph/porous
@@ -192,24 +193,30 @@ run ${steps}
 """
 
 
-@pytest.mark.parametrize("ranks", [1, 2])
-def test_coupled_restart_agrees(tmp_path, ranks):
-    fresh = COUPLED_HEAD + COUPLED_ATOMS + COUPLED
-    again = COUPLED_HEAD + "read_restart ${from}/liggghts.restart\n" + COUPLED
+def coupled_restart(tmp_path, atoms, scene, ranks):
+    """Runs scene for 2M steps, and for M + restart + M; returns the last thermo rows of both,
+    the largest difference of the fluid particles' positions and the restart's output."""
+    fresh = COUPLED_HEAD + atoms + scene
+    again = COUPLED_HEAD + "read_restart ${from}/liggghts.restart\n" + scene
     run(tmp_path, "in.full", fresh, np=ranks, ck="full/ck", steps=2 * M)
     full_row = [float(v) for v in last_coupled_thermo(tmp_path / "log.run")]
     run(tmp_path, "in.half", fresh, np=ranks, ck="half/ck")
     proc = run(tmp_path, "in.restart", again, np=ranks, ck="again/ck", **{"from": "half/ck"})
-    # The coupling fixes' state comes back through LIGGGHTS's restart.
-    assert "Resetting per-atom state of Fix drag Style isph/porous" in proc.stdout
-    assert "Resetting global state of Fix pipe Style terzaghi/density" in proc.stdout
     again_row = [float(v) for v in last_coupled_thermo(tmp_path / "log.run")]
     assert full_row[0] == again_row[0] == 2 * M
-    r0 = 0.5
-    atoms = max(abs(a - b) for a, b in zip(full_row[1:5], again_row[1:5]))
     full, _ = state(tmp_path / "full" / "ck" / "fluid.h5")
     back, _ = state(tmp_path / "again" / "ck" / "fluid.h5")
-    water = np.abs(full["position"] - back["position"]).max()
+    return full_row, again_row, np.abs(full["position"] - back["position"]).max(), proc.stdout
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_coupled_restart_agrees(tmp_path, ranks):
+    full_row, again_row, water, out = coupled_restart(tmp_path, COUPLED_ATOMS, COUPLED, ranks)
+    # The coupling fixes' state comes back through LIGGGHTS's restart.
+    assert "Resetting per-atom state of Fix drag Style isph/porous" in out
+    assert "Resetting global state of Fix pipe Style terzaghi/density" in out
+    r0 = 0.5
+    atoms = max(abs(a - b) for a, b in zip(full_row[1:5], again_row[1:5]))
     print(f"np {ranks}: after {M} DEM steps past the restart, sphere positions differ by "
           f"{atoms:.3g} cm, water positions by {water:.3g} cm (r0 = {r0} cm); "
           f"sphere 5 moved {abs(full_row[4] - 2.48):.3g} cm")
@@ -234,3 +241,56 @@ def test_restarted_output_series_stays_whole(tmp_path):
     assert len(full) == 2 * M // 2 // 20 + 1
     assert again == full
     assert (tmp_path / "o_full" / "fluid.xdmf").read_text() == (tmp_path / "o" / "fluid.xdmf").read_text()
+
+
+# Resolved coupling: a 1.5 cm block of 27 spheres (fix isph/wall + fix rigid single, 0.5 g/cm3)
+# dropped onto 3 cm of water in a periodic column. Gravity is defined before isph/wall, so that
+# the setup of a run scales it too (with the order reversed the restart ends 4e-4 cm off).
+WALL_ATOMS = """region domain block 0 3 0 3 0 6
+create_box 1 domain
+lattice sc 0.5 origin 0.5 0.5 0.5
+region block block 0.75 2.2 0.75 2.2 3.25 4.7 units box
+create_atoms 1 region block
+set atom * diameter 0.5 density 0.955
+"""
+WALL = CONTACT + """neigh_modify exclude type 1 1
+region water block 0 3 0 3 0 3
+fix water all isph/fluid spacing 0.5 rho 1 nu 0.01 gravity 0 0 -981 fill water wall zlo &
+    every 10 checkpoint every 10 file ${ck} ${extra}
+fix grav all gravity 981 vector 0 0 -1
+fix walls all isph/wall
+fix body all rigid single
+timestep 1e-4
+variable zc equal xcm(all,z)
+variable xc equal xcm(all,x)
+variable vz equal vcm(all,z)
+variable omx equal omega(all,x)
+thermo_style custom step v_xc v_zc v_vz v_omx f_walls[3] f_walls[5] f_water[3]
+thermo_modify norm no format float %.17g
+thermo 100
+run ${steps}
+"""
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_wall_body_restart_agrees(tmp_path, ranks):
+    full_row, again_row, water, out = coupled_restart(tmp_path, WALL_ATOMS, WALL, ranks)
+    assert "Resetting global state of Fix walls Style isph/wall" in out
+    r0 = 0.5
+    body = max(abs(a - b) for a, b in zip(full_row[1:3], again_row[1:3]))
+    print(f"np {ranks}: after {M} DEM steps past the restart, the block's centre differs by "
+          f"{body:.3g} cm, water and wall particles by {water:.3g} cm (r0 = {r0} cm); "
+          f"its centre sank {3.75 - full_row[2]:.3g} cm, pressure force {full_row[5]:.4g} dyn")
+    assert body <= 1e-3 * r0 and water <= 1e-3 * r0
+
+
+def test_wall_checkpoint_needs_its_wall_fix(tmp_path):
+    run(tmp_path, "in.half", COUPLED_HEAD + WALL_ATOMS + WALL, ck="half/ck", steps=100)
+    again = COUPLED_HEAD + "read_restart ${from}/liggghts.restart\n" + \
+        WALL.replace("fix walls all isph/wall\n", "").replace(" f_walls[3] f_walls[5]", "")
+    proc = run(tmp_path, "in.restart", again, check=False, ck="again/ck", steps=20,
+               **{"from": "half/ck"})
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "the checkpoint holds 1 moving-wall blocks (fix isph/wall), this scene moves 0" in out, \
+        out[-2000:]

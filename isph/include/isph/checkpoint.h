@@ -7,9 +7,12 @@
 //   /particles/<field>    every field of Particles (id int64, kind uint8, position N x 3, ...)
 //   /medium_porosity, /pressure_gradient, /piezo_head, /hydraulic_gradient   when non-empty
 //   /levels               measured level of each level zone
-//   attributes on "/": format, dimension, spacing, smoothing, box_lo, box_hi, periodic, walls,
-//     wall_layers (the scene), time, steps, next_id, wall_reflections, particles_added,
-//     particles_removed, ppe_iterations, ppe_residual, ppe_converged, host_step (the DEM step)
+//   /moving_walls_*       per block first_id, count, added_mass; force per particle (fix isph/wall)
+//   attributes on "/": format; scene_real (spacing, h/r0, box lo xyz, box hi xyz) and
+//     scene_integer (dimension, periodic xyz, walls xlo..zhi, wall layers), the scene; time;
+//     ppe_residual; counters (steps, next_id, wall_reflections, particles_added,
+//     particles_removed, ppe_iterations, ppe_converged, host_step = the DEM step,
+//     removed_by_walls)
 #pragma once
 
 #include "isph/fluid_solver.h"

@@ -87,6 +87,16 @@ struct SolverState {
   std::vector<double> piezo_head;         // porous scenes: Eq. (56) of the last step
   std::vector<Vec3> hydraulic_gradient;   // porous scenes: Eq. (57) of the last step
   SolveReport last_ppe;                   // for the thermo output of the first restarted step
+  // Moving walls (fix isph/wall), one entry per block in the order they were added: the IDs of
+  // its particles (first_id, first_id + 1, ...), the last step's pressure force on each, its
+  // added mass; and the water removed where the blocks were placed.
+  struct MovingWalls {
+    std::int64_t first_id = 0;
+    std::vector<Vec3> force;
+    Vec3 added_mass;
+  };
+  std::vector<MovingWalls> moving_walls;
+  long removed_by_walls = 0;
 };
 
 class FluidSolver {
@@ -124,7 +134,8 @@ public:
 
   // Moving wall particles (resolved coupling, a caisson): adds `positions.size()` particles of
   // kind moving_wall, removing water closer than r0/2 to any of them (reported in
-  // *removed). Returns the block's handle. Call before the first step.
+  // *removed). Returns the block's handle. Call before the first step. On a restored solver
+  // (restore()) the blocks of the state are handed out instead, in the order they were added.
   std::size_t add_moving_walls(const std::vector<Vec3> &positions, std::size_t *removed = nullptr);
   // Imposes the block's positions, velocities and accelerations for the next step.
   void move_walls(std::size_t block, const std::vector<Vec3> &positions,
@@ -168,8 +179,7 @@ public:
   void update_neighbours_and_density();
 
   // --- Checkpoint and restart ---
-  // A copy of the state (see SolverState). Throws std::logic_error for what a restart cannot
-  // rebuild yet: moving walls (fix isph/wall).
+  // A copy of the state (see SolverState).
   SolverState state() const;
   // Replaces this solver's particles and counters by a state saved from the same scene: this
   // solver was built from the same input (fill, walls, solids, zones), so the state must hold
@@ -259,6 +269,8 @@ private:
   bool solids_moved_ = false; // solid_bins_ must be rebuilt
   bool prepared_ = false;
   bool restored_ = false;
+  long removed_by_walls_ = 0;    // water removed where moving walls were placed
+  std::size_t walls_claimed_ = 0; // restored blocks handed out by add_moving_walls
   std::vector<double> piezo_head_;
   std::vector<Vec3> hydraulic_gradient_;
   std::vector<std::uint8_t> active_; // fluid flags handed to the neighbour search
