@@ -9,8 +9,13 @@ which ParaView opens. Each .h5 file has, rows = particles:
     /free_surface uint8 (N), /vertex int64 (N: 0..N-1, the XDMF Polyvertex connectivity),
     extra fields float64 (N) or (N, 3); root attributes time, step.
 
+A checkpoint (fix isph/fluid `checkpoint every N file PATH`, isph/include/isph/checkpoint.h) is
+the folder or link PATH holding fluid.h5: /particles/<field> for every particle field, the
+porous and moving-wall fields, and the attributes time, counters (steps, next_id, ...).
+
 Library use:
     read_step(path)            -> dict: dataset name -> numpy array, 'time' (float), 'step' (int)
+    read_checkpoint(path)      -> dict: particle fields, 'time', 'step' (fluid), 'dem_step' 
     list_steps(dir, basename)  -> sorted [(step, time, path)] from the .h5 files (or the .xdmf)
     read_xdmf(path)            -> [(step, time, path)] as the .xdmf lists them
 
@@ -38,6 +43,26 @@ def read_step(path):
         out = {name: item[()] for name, item in f.items() if isinstance(item, h5py.Dataset)}
         out["time"] = float(f.attrs["time"])
         out["step"] = int(f.attrs["step"])
+    return out
+
+
+CHECKPOINT_COUNTERS = ("steps", "next_id", "wall_reflections", "particles_added",
+                       "particles_removed", "ppe_iterations", "ppe_converged", "dem_step",
+                       "removed_by_walls")
+
+
+def read_checkpoint(path):
+    """The fluid state of a checkpoint (its folder or link, or its fluid.h5): every particle
+    field as a numpy array (rows in the solver's order), 'time', and the counters by name
+    ('steps' is the fluid step, 'dem_step' the LIGGGHTS step of the checkpoint)."""
+    path = pathlib.Path(path)
+    if path.is_dir():
+        path = path / "fluid.h5"
+    with h5py.File(path, "r") as f:
+        out = {name: item[()] for name, item in f["particles"].items()}
+        out["time"] = float(f.attrs["time"][0])
+        counters = f.attrs["counters"]
+        out.update({name: int(v) for name, v in zip(CHECKPOINT_COUNTERS, counters)})
     return out
 
 

@@ -15,6 +15,9 @@ import pytest
 
 from conftest import ISPHDEM, MPI_ENV, ROOT, run_script
 
+sys.path.insert(0, str(ROOT / "scripts"))
+from isph_output import read_checkpoint, read_xdmf  # noqa: E402
+
 M = 200  # DEM steps = 100 fluid steps
 EVERY = 40  # DEM steps between checkpoints (20 fluid steps)
 
@@ -58,6 +61,15 @@ def run(tmp_path, name, text, np=1, check=True, **variables):
 def state(path):
     with h5py.File(path, "r") as f:
         return {k: f["particles"][k][()] for k in f["particles"]}, dict(f.attrs)
+
+
+def test_python_reader_reads_a_checkpoint(tmp_path):
+    run(tmp_path, "in.half", FRESH, ck="half/ck", steps=EVERY)
+    c = read_checkpoint(tmp_path / "half" / "ck")
+    fields, attrs = state(tmp_path / "half" / "ck" / "fluid.h5")
+    assert all(np.array_equal(c[k], fields[k]) for k in fields)
+    assert (c["steps"], c["dem_step"], c["next_id"]) == (EVERY // 2, EVERY, len(c["id"]))
+    assert c["time"] == pytest.approx(EVERY * 1e-4)
 
 
 def last_thermo(log):
@@ -229,8 +241,6 @@ def last_coupled_thermo(log):
 
 
 def test_restarted_output_series_stays_whole(tmp_path):
-    sys.path.insert(0, str(ROOT / "scripts"))
-    from isph_output import read_xdmf
     out = "output_every 20 output_path {}"
     run(tmp_path, "in.full", FRESH, ck="full/ck", steps=2 * M, extra=out.format("o_full"))
     run(tmp_path, "in.half", FRESH, ck="half/ck", extra=out.format("o"))
