@@ -108,16 +108,21 @@ def test_ppe_that_does_not_converge_warns_or_stops(isphdem, tmp_path):
     assert "ERROR on proc 0: fix isph/fluid: the PPE did not converge at fluid step 1" in out
 
 
-def test_particle_leaving_the_domain_stops_the_run(isphdem, tmp_path):
+@pytest.mark.parametrize("checkpoint, note", [
+    ("", "; no checkpoints (keyword 'checkpoint')"),
+    ("checkpoint every 10 file ck", "; last checkpoint: ck (ck.30, DEM step 30, fluid time 0.03"),
+])
+def test_particle_leaving_the_domain_stops_the_run(isphdem, tmp_path, checkpoint, note):
     # Gravity upwards and no wall at the top: the water falls out through the top face.
     script = tmp_path / "in.test"
     fix = GOOD.replace("gravity 0 -9.81 0", "gravity 0 98.1 0")
     script.write_text(BOX.replace("timestep 1e-4", "timestep 1e-3") +
-                      f"fix water all isph/fluid {fix} dt_check off\nrun 400\n")
+                      f"fix water all isph/fluid {fix} dt_check off {checkpoint}\nrun 400\n")
     proc = run_script(isphdem, script, tmp_path, check=False)
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0
     assert "left the fluid domain at (" in out, out[-2000:]
+    assert note in out, out[-2000:]
 
 
 def test_progress_line_every_n_fluid_steps(isphdem, tmp_path):
