@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -58,11 +59,21 @@ double surface_elevation(const FluidSolver &solver, double x) {
     Vec3 point(x, 0.0, 0.5 * (s.box.lo.z + s.box.hi.z)); // 2-d particles lie at mid-depth in z
     if (s.dimension == 3) point.y = s.box.lo.y + (k + 0.5) * r0;
     std::vector<std::size_t> line; // those within r_e of this vertical line, highest first
+    double top = -std::numeric_limits<double>::infinity(); // of the water near the line
     for (std::size_t j : near) {
       Vec3 d = s.box.minimum_image(p.position[j] - point);
       d[up] = 0.0;
-      if (norm2(d) < re * re) line.push_back(j);
+      if (norm2(d) >= re * re) continue;
+      line.push_back(j);
+      if (p.kind[j] == Kind::fluid) top = std::max(top, p.position[j][up]);
     }
+    // Walls count up to the water's top only: a side wall or a body piercing the surface is
+    // not water above it.
+    line.erase(std::remove_if(line.begin(), line.end(),
+                              [&](std::size_t j) {
+                                return p.kind[j] != Kind::fluid && p.position[j][up] > top + 0.5 * r0;
+                              }),
+               line.end());
     const auto concentration = [&](double z) {
       point[up] = z;
       double c = 0.0;
@@ -76,9 +87,7 @@ double surface_elevation(const FluidSolver &solver, double x) {
     // The first point from above where C reaches 1/2, between it and the sample above it
     // linearly; the floor if the line meets nothing.
     double elevation = floor;
-    bool water = false;
-    for (std::size_t j : line) water = water || p.kind[j] == Kind::fluid;
-    if (water) {
+    if (std::isfinite(top)) {
       double z_above = p.position[line.front()][up] + re, c_above = 0.0;
       for (double z = z_above - step; z >= floor; z -= step) {
         const double c = concentration(z);

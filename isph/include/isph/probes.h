@@ -23,9 +23,11 @@ double piezo_head_at(const FluidSolver &solver, const Vec3 &point);
 // highest height where the kernel concentration of water and walls,
 // C = sum_j V_j W / C_lattice (V_j = m_j / (eps_j rho_f) for water, so the pores of a porous zone
 // count as filled; r0^d for a wall particle), reaches 1/2, searched downwards in steps of r0/8.
-// On a lattice this is half a spacing above the top row's centres; the walls make a film on the
-// floor read its own thickness; over a submerged obstacle it reads the water above it. The box's
-// floor where a line meets no water. Needs gravity along -y (2-d) or -z (3-d).
+// Walls count up to the top of the water near the line (r0/2 above its highest particle), so a
+// side wall or a body piercing the surface is not read as water. On a lattice this is half a
+// spacing above the top row's centres, also next to a side wall; the floor's walls make a film
+// read its own thickness; over a submerged obstacle it reads the water above it. The box's floor
+// where a line meets no water. Needs gravity along -y (2-d) or -z (3-d).
 double surface_elevation(const FluidSolver &solver, double x);
 
 // Volume flux of water through the plane x = const, along +x, over the whole cross-section:
