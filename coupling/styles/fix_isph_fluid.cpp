@@ -480,7 +480,18 @@ void FixIsphFluid::report_settings() {
       << "\n"
       << "  PPE " << s.ppe_solver << ", tol " << s.ppe.tolerance << ", maxiter "
       << s.ppe.max_iterations << "\n"
-      << "  output: " << (output_every_ > 0 ? output_path_ + " every " + std::to_string(output_every_) + " fluid steps" : std::string("none")) << "\n";
+      << "  output: " << (output_every_ > 0 ? output_path_ + " every " + std::to_string(output_every_) + " fluid steps" : std::string("none")) << "\n"
+      << "  checkpoints: " << (checkpoint_every_ > 0 ? checkpoint_path_ + " every " + std::to_string(checkpoint_every_) + " fluid steps" : std::string("none"))
+      << (solver_->restored() ? "; restarted from " + restart_path_ + " at fluid step " + std::to_string(solver_->steps()) +
+                                    ", time " + std::to_string(solver_->time())
+                              : std::string())
+      << "\n";
+  if (!sensor_columns_.empty()) {
+    out << "  sensors (f_ID[" << g_count + 1 << "..." << g_count + sensor_columns_.size() << "]):";
+    for (const auto &name : sensor_columns_) out << " " << name;
+    out << (probe_every_ > 0 ? "; CSV " + probe_file_ + " every " + std::to_string(probe_every_) + " fluid steps" : std::string())
+        << "\n";
+  }
   if (comm->me == 0) {
     utils_print(out.str());
     if (output_every_ > 0) {
@@ -696,6 +707,7 @@ void FixIsphFluid::end_of_step() {
   }
   wall_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ppe_iterations_ += solver_->last_step().ppe.iterations;
+  ++steps_taken_;
   check_ppe();
   check_time_step();
   if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
@@ -752,11 +764,11 @@ void FixIsphFluid::post_run() {
                 "density %.6g s (%.1f%%), predictor %.6g s (%.1f%%), ppe_assembly %.6g s "
                 "(%.1f%%), ppe_solve %.6g s (%.1f%%), corrector %.6g s (%.1f%%), rest %.6g s "
                 "(%.1f%%); ppe_iterations_mean %.2f\n",
-                solver_->steps(), wall_seconds_, t.neighbours, 100 * t.neighbours / total,
+                steps_taken_, wall_seconds_, t.neighbours, 100 * t.neighbours / total,
                 t.density, 100 * t.density / total, t.predictor, 100 * t.predictor / total,
                 t.assembly, 100 * t.assembly / total, t.solve, 100 * t.solve / total,
                 t.corrector, 100 * t.corrector / total, rest, 100 * rest / total,
-                solver_->steps() > 0 ? double(ppe_iterations_) / solver_->steps() : 0.0);
+                steps_taken_ > 0 ? double(ppe_iterations_) / steps_taken_ : 0.0);
   utils_print(line);
 }
 

@@ -103,6 +103,7 @@ private:
   bool ppe_failure_is_error_ = false;
   double wall_seconds_ = 0.0; // wall time spent in fluid steps
   long ppe_iterations_ = 0;   // summed over fluid steps
+  long steps_taken_ = 0;      // fluid steps taken by this fix (a restart's count from its start)
   long progress_step_ = -1;   // fluid step of the last progress() evaluation
   std::chrono::steady_clock::time_point progress_clock_;
   double steps_per_second_ = 0.0;

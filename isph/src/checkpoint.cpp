@@ -20,7 +20,7 @@ using hdf5::Handle;
 using hdf5::QuietHdf5;
 
 const char *const kPrefix = "isph checkpoint: ";
-constexpr long long kFormat = 1;
+constexpr long long kFormat = 2; // 2: the moving walls and removed_by_walls
 
 hid_t check_id(hid_t id, const std::string &what) {
   if (id < 0) throw std::runtime_error(kPrefix + what);
