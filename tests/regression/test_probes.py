@@ -111,3 +111,26 @@ run 200
     print(f"outflow through x = 0.05: integrated {crossed:.4e} m^2, water beyond {beyond:.4e} m^2 "
           f"({100 * (crossed - beyond) / beyond:+.1f} %)")
     assert abs(crossed - beyond) <= 0.03 * beyond
+
+
+def test_sensor_file_is_the_same_on_two_ranks(tmp_path):
+    # The fluid is whole on every rank; rank 0 writes the CSV.
+    text = HEAD + """region box block 0 0.1 0 0.12 -0.5 0.5
+create_box 1 box
+mass 1 1.0
+region water block 0 0.05 0 0.1 -0.5 0.5
+timestep 5e-4
+fix water all isph/fluid spacing 0.0025 rho 1000 nu 1e-6 gravity 0 -9.81 0 fill water &
+    wall xlo xhi ylo piezometer 0.02 0.02 0 wave_gauge 0.03 outflow 0.05 &
+    probe_output every 10 file s.csv
+run 60
+"""
+    files = {}
+    for ranks in (1, 2):
+        cwd = tmp_path / f"np{ranks}"
+        cwd.mkdir()
+        (cwd / "in.s").write_text(text)
+        run_script(ISPHDEM, cwd / "in.s", cwd, np=ranks)
+        files[ranks] = (cwd / "s.csv").read_text()
+    assert len(files[1].splitlines()) == 1 + 7
+    assert files[1] == files[2]
