@@ -304,3 +304,27 @@ def test_wall_checkpoint_needs_its_wall_fix(tmp_path):
     assert proc.returncode != 0
     assert "the checkpoint holds 1 moving-wall blocks (fix isph/wall), this scene moves 0" in out, \
         out[-2000:]
+
+
+def test_piping_state_restarts(tmp_path):
+    # The quick-sand sphere of test_terzaghi_script pipes at the first fluid step: its density
+    # falls (Eq. 64) and the totals count it; all of that must come back from the restart file.
+    from test_terzaghi_script import FLUID as PIPE_FLUID, POROUS, SCENE as PIPE_SCENE
+    fluid = PIPE_FLUID + " checkpoint every 3 file ${ck}"
+    fresh = PIPE_SCENE.format(fluid=fluid, porous=POROUS, extra="",
+                              coupling="fix pipe all terzaghi/density").replace("run 3", "run ${steps}")
+    start, end = fresh.index("region domain"), fresh.index("group one")
+    again = fresh[:start] + "read_restart ${from}/liggghts.restart\n" + fresh[end:]
+    rows = {}
+    for name, text, steps, extra in (("full", fresh, 6, {}), ("half", fresh, 3, {}),
+                                     ("again", again, 3, {"from": "half/ck"})):
+        script = scene(tmp_path, f"in.{name}", text.replace("${from}", extra.get("from", "")))
+        proc = run_script(ISPHDEM, script, tmp_path, variables={"ck": f"{name}/ck", "steps": steps})
+        table = [line.split() for line in proc.stdout.splitlines()]
+        rows[name] = [r for r in table if len(r) == 9 and r[0].isdigit()][-1]
+    assert rows["full"][0] == rows["again"][0] == "6"
+    # mass, summed density, radii, piping now, mass lost, time and place of the first piping,
+    # spheres that have piped
+    assert rows["again"] == rows["full"]
+    assert float(rows["full"][6]) > 0.0 and float(rows["full"][8]) == 2  # both spheres piped
+    print("piping restart: thermo at step 6 identical:", " ".join(rows["full"]))
