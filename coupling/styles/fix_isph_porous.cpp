@@ -1,6 +1,7 @@
 #include "fix_isph_porous.h"
 
 #include "atom_exchange.h"
+#include "restart_buffer.h"
 #include "fix_isph_fluid.h"
 
 #include "atom.h"
@@ -88,6 +89,7 @@ FixIsphPorous::FixIsphPorous(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
   size_peratom_cols = columns_;
   peratom_freq = 1;
   restart_peratom = 1;
+  restart_global = 1;
   atom->add_callback(1); // pack_restart at write_restart
 }
 
@@ -153,9 +155,8 @@ isph::Vec3 FixIsphPorous::held_force(int i) const {
   if (!restored_.empty()) {
     const auto it = restored_.find(atom->tag[i]);
     if (it == restored_.end()) return isph::Vec3();
-    const std::vector<double> &c = it->second.columns;
-    return in_setup_ ? it->second.applied
-                     : isph::Vec3(c[1] + c[4], c[2] + c[5], c[3] + c[6]);
+    const std::vector<double> &c = in_setup_ ? it->second.applied : it->second.columns;
+    return isph::Vec3(c[1] + c[4], c[2] + c[5], c[3] + c[6]); // drag + buoyancy
   }
   const long g = grain_of(atom->tag[i]);
   return g < 0 ? isph::Vec3() : coupling_.drag[g] + coupling_.buoyancy[g];
@@ -174,9 +175,9 @@ void FixIsphPorous::post_force(int) {
   refresh_atom_array();
 }
 
-// buf: count, flag (1: the atom has a coupling), the force applied at this step (drag and
-// buoyancy as refresh_atom_array() recorded them in this step's post_force), the 14 columns
-// of the last fluid step (drag and buoyancy among them: what the next steps apply).
+// buf: count, flag (1: the atom has a coupling), the 14 columns applied at this step (as
+// refresh_atom_array() recorded them in this step's post_force), the 14 columns of the last fluid
+// step (drag and buoyancy among them: what the next steps apply).
 int FixIsphPorous::pack_restart(int i, double *buf) {
   for (int k = 0; k < restart_values_; ++k) buf[k] = 0.0;
   buf[0] = restart_values_;
@@ -185,17 +186,18 @@ int FixIsphPorous::pack_restart(int i, double *buf) {
   const auto found = restored_.find(atom->tag[i]);
   if (g < 0 && found == restored_.end()) return restart_values_;
   buf[1] = 1.0;
+  double *applied = buf + 2, *next = buf + 2 + columns_;
   if (i < nmax_)
-    for (int a = 0; a < 3; ++a) buf[2 + a] = array_atom[i][1 + a] + array_atom[i][4 + a];
+    for (int c = 0; c < columns_; ++c) applied[c] = array_atom[i][c];
   if (g >= 0) {
     const isph::Vec3 *fields[4] = {&coupling_.drag[g], &coupling_.buoyancy[g],
                                    &coupling_.fluid_velocity[g], &coupling_.hydraulic_gradient[g]};
-    buf[5] = coupling_.porosity[g];
+    next[0] = coupling_.porosity[g];
     for (int v = 0; v < 4; ++v)
-      for (int a = 0; a < 3; ++a) buf[6 + 3 * v + a] = (*fields[v])[a];
-    buf[18] = coupling_.piezo_head[g];
-  } else { // a checkpoint before the restarted run's first fluid step
-    for (int c = 0; c < columns_; ++c) buf[5 + c] = found->second.columns[c];
+      for (int a = 0; a < 3; ++a) next[1 + 3 * v + a] = (*fields[v])[a];
+    next[13] = coupling_.piezo_head[g];
+  } else { // a restart file written before the restarted run's first fluid step
+    for (int c = 0; c < columns_; ++c) next[c] = found->second.columns[c];
   }
   return restart_values_;
 }
@@ -207,9 +209,22 @@ void FixIsphPorous::unpack_restart(int nlocal, int nth) {
   const double *values = &extra[nlocal][m];
   if (values[1] == 0.0) return;
   Restored r;
-  r.applied = isph::Vec3(values[2], values[3], values[4]);
-  r.columns.assign(values + 5, values + 5 + columns_);
+  r.applied.assign(values + 2, values + 2 + columns_);
+  r.columns.assign(values + 2 + columns_, values + 2 + 2 * columns_);
   restored_[atom->tag[nlocal]] = std::move(r);
+}
+
+// The group's totals of the last fluid step: [drag (3), buoyancy (3), reaction on the water (3)].
+void FixIsphPorous::write_restart(FILE *fp) {
+  const isph::Vec3 &d = coupling_.total_drag, &b = coupling_.total_buoyancy, &r = coupling_.reaction;
+  write_restart_values(fp, comm->me, {d.x, d.y, d.z, b.x, b.y, b.z, r.x, r.y, r.z});
+}
+
+void FixIsphPorous::restart(char *buf) {
+  const double *v = restart_values(buf);
+  coupling_.total_drag = isph::Vec3(v[0], v[1], v[2]);
+  coupling_.total_buoyancy = isph::Vec3(v[3], v[4], v[5]);
+  coupling_.reaction = isph::Vec3(v[6], v[7], v[8]);
 }
 
 // Per-atom columns f_ID[1..14]: porosity eps_s, drag (3), buoyancy (3), water velocity seen (3),
@@ -227,7 +242,10 @@ void FixIsphPorous::refresh_atom_array() {
     if (!restored_.empty()) { // read from a restart file, until the first fluid step
       const auto it = restored_.find(atom->tag[i]);
       if (it == restored_.end()) row[0] = 1.0;
-      else for (int c = 0; c < columns_; ++c) row[c] = it->second.columns[c];
+      else {
+        const std::vector<double> &c = in_setup_ ? it->second.applied : it->second.columns;
+        for (int k = 0; k < columns_; ++k) row[k] = c[k];
+      }
       continue;
     }
     const long g = grain_of(atom->tag[i]);

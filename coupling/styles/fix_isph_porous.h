@@ -31,9 +31,12 @@ public:
   void post_force(int vflag) override;
   double compute_vector(int n) override;
   double memory_usage() override;
-  // Restart (per atom, LIGGGHTS's restart_peratom): the force applied at the checkpoint's step
-  // and the coupling of the last fluid step, so the DEM steps before the first fluid step of a
-  // restarted run feel what they would have felt without the stop.
+  // Restart (per atom, LIGGGHTS's restart_peratom): the per-atom columns applied at the
+  // checkpoint's step and those of the last fluid step, so the DEM steps before the first fluid
+  // step of a restarted run feel (and its outputs show) what they would have without the stop;
+  // (global) the group's totals of the last fluid step.
+  void write_restart(FILE *fp) override;
+  void restart(char *buf) override;
   int pack_restart(int i, double *buf) override;
   void unpack_restart(int nlocal, int nth) override;
   int maxsize_restart() override { return restart_values_; }
@@ -60,12 +63,12 @@ private:
 
   // One atom's coupling read from a restart file, until the first fluid step replaces it.
   struct Restored {
-    isph::Vec3 applied; // force added at the checkpoint's step (what the setup must add again)
-    std::vector<double> columns; // the per-atom columns f_ID[1..14] of the last fluid step
+    std::vector<double> applied; // the columns f_ID[1..14] at the checkpoint's step (the setup's)
+    std::vector<double> columns; // those of the last fluid step (the steps after)
   };
   std::unordered_map<int, Restored> restored_;
   bool in_setup_ = false;
-  static constexpr int restart_values_ = 1 + 1 + 3 + 14; // count, flag, applied, columns
+  static constexpr int restart_values_ = 1 + 1 + 14 + 14; // count, flag, applied, columns
 
   std::string fluid_id_;
   FixIsphFluid *fluid_ = nullptr;

@@ -198,7 +198,8 @@ variable z1 equal z[1]
 variable x5 equal x[5]
 variable z5 equal z[5]
 variable vz5 equal vz[5]
-thermo_style custom step v_x1 v_z1 v_x5 v_z5 v_vz5 f_pipe[8] f_water[3]
+compute seen all reduce sum f_drag[7]
+thermo_style custom step v_x1 v_z1 v_x5 v_z5 v_vz5 f_pipe[8] f_water[3] f_drag[6] c_seen
 thermo_modify norm no format float %.17g
 thermo 100
 run ${steps}
@@ -207,23 +208,32 @@ run ${steps}
 
 def coupled_restart(tmp_path, atoms, scene, ranks):
     """Runs scene for 2M steps, and for M + restart + M; returns the last thermo rows of both,
-    the largest difference of the fluid particles' positions and the restart's output."""
+    the largest difference of the fluid particles' positions, the restart's output and the steps
+    whose thermo lines differ (printed)."""
     fresh = COUPLED_HEAD + atoms + scene
     again = COUPLED_HEAD + "read_restart ${from}/liggghts.restart\n" + scene
     run(tmp_path, "in.full", fresh, np=ranks, ck="full/ck", steps=2 * M)
+    full_rows = coupled_thermo(tmp_path / "log.run")
     full_row = [float(v) for v in last_coupled_thermo(tmp_path / "log.run")]
     run(tmp_path, "in.half", fresh, np=ranks, ck="half/ck")
     proc = run(tmp_path, "in.restart", again, np=ranks, ck="again/ck", **{"from": "half/ck"})
+    again_rows = coupled_thermo(tmp_path / "log.run")
     again_row = [float(v) for v in last_coupled_thermo(tmp_path / "log.run")]
+    # The restart's own first thermo line (step M, printed by its setup) included.
+    differ = [step for step in again_rows if again_rows[step] != full_rows.get(step)]
+    for step in differ:
+        print(f"step {step}: {' '.join(full_rows[step])}\n    restart: {' '.join(again_rows[step])}")
     assert full_row[0] == again_row[0] == 2 * M
     full, _ = state(tmp_path / "full" / "ck" / "fluid.h5")
     back, _ = state(tmp_path / "again" / "ck" / "fluid.h5")
-    return full_row, again_row, np.abs(full["position"] - back["position"]).max(), proc.stdout
+    water = np.abs(full["position"] - back["position"]).max()
+    return full_row, again_row, water, proc.stdout, differ
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_coupled_restart_agrees(tmp_path, ranks):
-    full_row, again_row, water, out = coupled_restart(tmp_path, COUPLED_ATOMS, COUPLED, ranks)
+    full_row, again_row, water, out, differ = coupled_restart(tmp_path, COUPLED_ATOMS, COUPLED, ranks)
+    assert not differ  # every thermo line, the restart step's own included
     # The coupling fixes' state comes back through LIGGGHTS's restart.
     assert "Resetting per-atom state of Fix drag Style isph/porous" in out
     assert "Resetting global state of Fix pipe Style terzaghi/density" in out
@@ -235,9 +245,20 @@ def test_coupled_restart_agrees(tmp_path, ranks):
     assert atoms <= 1e-3 * r0 and water <= 1e-3 * r0
 
 
-def last_coupled_thermo(log):
+def coupled_thermo(log):
+    """The thermo rows of a coupled scene's log, by step (the last printed wins)."""
+    def numbers(row):
+        try:
+            return [float(v) for v in row]
+        except ValueError:
+            return None
     rows = [line.split() for line in open(log, errors="replace")]
-    return [r for r in rows if len(r) == 8 and r[0].isdigit()][-1]
+    return {int(r[0]): r for r in rows if len(r) in (8, 10) and r[0].isdigit() and numbers(r)}
+
+
+def last_coupled_thermo(log):
+    rows = coupled_thermo(log)
+    return rows[max(rows)]
 
 
 def test_restarted_output_series_stays_whole(tmp_path):
@@ -284,7 +305,7 @@ run ${steps}
 
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_wall_body_restart_agrees(tmp_path, ranks):
-    full_row, again_row, water, out = coupled_restart(tmp_path, WALL_ATOMS, WALL, ranks)
+    full_row, again_row, water, out, _ = coupled_restart(tmp_path, WALL_ATOMS, WALL, ranks)
     assert "Resetting global state of Fix walls Style isph/wall" in out
     r0 = 0.5
     body = max(abs(a - b) for a, b in zip(full_row[1:3], again_row[1:3]))
