@@ -1,24 +1,30 @@
 #include "fix_isph_fluid.h"
 
+#include "isph/checkpoint.h"
 #include "isph/fluid_solver.h"
 #include "isph/output.h"
+#include "isph/probes.h"
 
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
 #include "region.h"
 #include "update.h"
+#include "write_restart.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 using namespace LAMMPS_NS;
 
@@ -84,7 +90,16 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"level", "x0 x1 z", "none",
        "hold the water between x0 and x1 (full width, from the floor) at level z (repeatable)"},
       {"level_rate", "dz/dt zmax", "0", "the last level rises at dz/dt up to zmax (time from the start)"},
-      {"probe", "x y z", "none", "pressure sensor at a point, f_ID[11], [12], ... (repeatable)"},
+      {"probe", "x y z", "none", "pressure sensor at a point: 1 column, p (repeatable)"},
+      {"piezometer", "x y z", "none", "piezometer at a point: 2 columns, p and piezo head Eq. (56) (repeatable)"},
+      {"wave_gauge", "x", "none", "free-surface elevation at x over the whole width: 1 column (repeatable)"},
+      {"outflow", "x", "none", "volume flux of water through the plane at x, along +x: 1 column (repeatable)"},
+      {"probe_output", "every N file PATH", "none", "CSV of the sensor columns every N fluid steps"},
+      {"progress", "N", "0", "print simulated time, fluid steps per second and the time left every N fluid steps (0: never)"},
+      {"checkpoint", "every N file PATH", "none",
+       "every N fluid steps write the fluid state and LIGGGHTS's restart into the folder PATH.<step>, then point the link PATH at it"},
+      {"restart", "PATH", "none",
+       "start from the fluid state of checkpoint PATH (after read_restart PATH/liggghts.restart)"},
       {"output_every", "N", "0", "write HDF5/XDMF every N fluid steps (0: never)"},
       {"output_path", "dir", "isph_output", "folder of the fluid output"},
   };
@@ -98,7 +113,28 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
 
   isph::FluidSettings settings;
   parse(narg, arg, settings);
-  size_vector = g_count + static_cast<int>(probes_.size() / 3 + settings.levels.size());
+  // Sensor columns, in the script's order, then the level zones' levels.
+  int counts[4] = {0, 0, 0, 0};
+  for (const Sensor &sensor : sensors_) {
+    const std::string k = std::to_string(++counts[static_cast<int>(sensor.type)]);
+    switch (sensor.type) {
+    case Sensor::Type::probe: sensor_columns_.push_back("probe" + k + "_p"); break;
+    case Sensor::Type::piezometer:
+      sensor_columns_.push_back("piezometer" + k + "_p");
+      sensor_columns_.push_back("piezometer" + k + "_head");
+      break;
+    case Sensor::Type::wave_gauge: sensor_columns_.push_back("wave_gauge" + k + "_elevation"); break;
+    case Sensor::Type::outflow: sensor_columns_.push_back("outflow" + k + "_flux"); break;
+    }
+  }
+  for (std::size_t z = 0; z < settings.levels.size(); ++z)
+    sensor_columns_.push_back("level" + std::to_string(z + 1));
+  size_vector = g_count + static_cast<int>(sensor_columns_.size());
+  if (counts[static_cast<int>(Sensor::Type::wave_gauge)] > 0) {
+    const isph::Vec3 &g = settings.gravity;
+    const bool down = settings.dimension == 2 ? (g.x == 0.0 && g.y < 0.0) : (g.x == 0.0 && g.y == 0.0 && g.z < 0.0);
+    if (!down) error->all(FLERR, "fix isph/fluid: keyword 'wave_gauge' needs gravity along -y (2-d) or -z (3-d)");
+  }
   std::string failure;
   try {
     solver_ = std::make_unique<isph::FluidSolver>(settings);
@@ -107,6 +143,7 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
   }
   if (!failure.empty()) error->all(FLERR, failure.c_str());
   build_fluid(settings);
+  if (!restart_path_.empty()) read_checkpoint();
   if (output_every_ > 0) {
     // Until the fluid is decomposed over ranks (the MPI work), every rank holds the whole
     // fluid; rank 0 writes it.
@@ -116,6 +153,7 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
       std::string output_failure;
       try {
         output_ = std::make_unique<isph::OutputWriter>(output_path_, "fluid", comm_out);
+        if (solver_->restored()) output_->adopt_steps(solver_->steps()); // the series so far
       } catch (const std::exception &e) {
         output_failure = std::string("fix isph/fluid: output_path: ") + e.what();
       }
@@ -157,6 +195,16 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     while (k < narg && !is_keyword(arg[k])) list.emplace_back(arg[k++]);
     if (list.empty()) fail(std::string("keyword '") + keyword + "' expects at least one value");
     return list;
+  };
+
+  // "keyword every N file PATH"
+  auto every_file = [&](int &k, const std::string &keyword, int &every, std::string &path) {
+    if (k + 3 >= narg || std::strcmp(arg[k], "every") != 0 || std::strcmp(arg[k + 2], "file") != 0)
+      fail("keyword '" + keyword + "' expects: " + keyword + " every N file PATH");
+    every = integer(k + 1, keyword.c_str());
+    if (every < 1) fail("keyword '" + keyword + "' expects every N with N >= 1");
+    path = arg[k + 3];
+    k += 4;
   };
 
   bool have_spacing = false, have_rho = false, have_nu = false, have_gravity = false;
@@ -277,9 +325,24 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       s.levels.back().level_max = number(k + 1, "level_rate");
       k += 2;
     }
-    else if (key == "probe") {
-      for (int d = 0; d < 3; ++d) probes_.push_back(number(k + d, "probe"));
+    else if (key == "probe" || key == "piezometer") {
+      const isph::Vec3 point(number(k, key.c_str()), number(k + 1, key.c_str()), number(k + 2, key.c_str()));
+      sensors_.push_back({key == "probe" ? Sensor::Type::probe : Sensor::Type::piezometer, point});
       k += 3;
+    }
+    else if (key == "wave_gauge" || key == "outflow") {
+      const double x = number(k++, key.c_str());
+      if (x < domain->boxlo[0] || x > domain->boxhi[0])
+        fail("keyword '" + key + "': x " + arg[k - 1] + " lies outside the box");
+      sensors_.push_back({key == "wave_gauge" ? Sensor::Type::wave_gauge : Sensor::Type::outflow,
+                          isph::Vec3(x, 0.0, 0.0)});
+    }
+    else if (key == "probe_output") every_file(k, "probe_output", probe_every_, probe_file_);
+    else if (key == "checkpoint") every_file(k, "checkpoint", checkpoint_every_, checkpoint_path_);
+    else if (key == "restart") restart_path_ = word(k++, "restart");
+    else if (key == "progress") {
+      progress_every_ = integer(k++, "progress");
+      if (progress_every_ < 0) fail("keyword 'progress' expects N >= 0");
     }
     else if (key == "output_every") output_every_ = integer(k++, "output_every");
     else if (key == "output_path") output_path_ = word(k++, "output_path");
@@ -370,10 +433,15 @@ void FixIsphFluid::setup(int) {
     }
     if (!failure.empty()) error->all(FLERR, failure.c_str());
     report_settings();
-    solver_->update_neighbours_and_density();
+    // A restarted fluid starts its next step from the state as read (porosity, density and
+    // free surface of the step that wrote it); only the lists are rebuilt, for the thermo output.
+    if (solver_->restored()) solver_->rebuild_neighbours();
+    else solver_->update_neighbours_and_density();
     write_output();
+    start_probe_file();
     reported_ = true;
   }
+  progress(); // the rate of the first progress line and thermo column counts from here
 }
 
 void FixIsphFluid::report_settings() {
@@ -420,7 +488,18 @@ void FixIsphFluid::report_settings() {
       << "\n"
       << "  PPE " << s.ppe_solver << ", tol " << s.ppe.tolerance << ", maxiter "
       << s.ppe.max_iterations << "\n"
-      << "  output: " << (output_every_ > 0 ? output_path_ + " every " + std::to_string(output_every_) + " fluid steps" : std::string("none")) << "\n";
+      << "  output: " << (output_every_ > 0 ? output_path_ + " every " + std::to_string(output_every_) + " fluid steps" : std::string("none")) << "\n"
+      << "  checkpoints: " << (checkpoint_every_ > 0 ? checkpoint_path_ + " every " + std::to_string(checkpoint_every_) + " fluid steps" : std::string("none"))
+      << (solver_->restored() ? "; restarted from " + restart_path_ + " at fluid step " + std::to_string(solver_->steps()) +
+                                    ", time " + std::to_string(solver_->time())
+                              : std::string())
+      << "\n";
+  if (!sensor_columns_.empty()) {
+    out << "  sensors (f_ID[" << g_count + 1 << "..." << g_count + sensor_columns_.size() << "]):";
+    for (const auto &name : sensor_columns_) out << " " << name;
+    out << (probe_every_ > 0 ? "; CSV " + probe_file_ + " every " + std::to_string(probe_every_) + " fluid steps" : std::string())
+        << "\n";
+  }
   if (comm->me == 0) {
     utils_print(out.str());
     if (output_every_ > 0) {
@@ -468,6 +547,121 @@ void FixIsphFluid::write_output() {
   if (!failure.empty()) fail_one(failure);
 }
 
+// "; last checkpoint: ..." for the failure messages, so the user knows where to restart from.
+std::string FixIsphFluid::last_checkpoint_note() const {
+  if (checkpoint_every_ == 0 && last_checkpoint_.empty()) return "; no checkpoints (keyword 'checkpoint')";
+  if (last_checkpoint_.empty()) return "; no checkpoint written yet";
+  return "; last checkpoint: " + last_checkpoint_;
+}
+
+// Checkpoint: the folder PATH.<DEM step> gets liggghts.restart (LIGGGHTS's write_restart of this
+// step, with the per-atom and global state of the coupling fixes) and fluid.h5 (the fluid's
+// SolverState); then the link PATH is pointed at it by rename(2) of a new link over the old one,
+// the atomic step: a run killed before it leaves PATH on the previous, complete checkpoint (and
+// a stray folder), killed after it the new one. The previous folder is removed last.
+void FixIsphFluid::write_checkpoint() {
+  namespace fs = std::filesystem;
+  const bigint step = update->ntimestep;
+  const fs::path link(checkpoint_path_);
+  const fs::path folder = link.string() + "." + std::to_string(step);
+  const std::string prefix = "fix isph/fluid: checkpoint: ";
+  // Every rank takes rank 0's verdict, so a failure stops all of them with the same message.
+  auto agree = [&](std::string failure) {
+    int length = static_cast<int>(failure.size());
+    MPI_Bcast(&length, 1, MPI_INT, 0, world);
+    failure.resize(static_cast<std::size_t>(length));
+    MPI_Bcast(failure.data(), length, MPI_CHAR, 0, world);
+    if (!failure.empty()) error->all(FLERR, (prefix + failure).c_str());
+  };
+  std::string failure;
+  if (comm->me == 0) {
+    std::error_code ec;
+    if (fs::exists(fs::symlink_status(link)) && !fs::is_symlink(fs::symlink_status(link)))
+      failure = "'" + link.string() + "' exists and is not a link to a checkpoint folder";
+    else {
+      if (link.has_parent_path()) fs::create_directories(link.parent_path(), ec);
+      fs::remove_all(folder, ec); // what a run killed at this very step may have left
+      if (!fs::create_directory(folder, ec))
+        failure = "cannot create folder '" + folder.string() + "': " + ec.message();
+    }
+  }
+  agree(failure);
+  {
+    std::string name = (folder / "liggghts.restart").string();
+    LAMMPS_NS::WriteRestart writer(lmp); // the class behind write_restart, without its init()
+    writer.write(name.data());
+  }
+  if (comm->me == 0) {
+    try {
+      isph::write_checkpoint((folder / "fluid.h5").string(), *solver_, step);
+    } catch (const std::exception &e) {
+      failure = e.what();
+    }
+  }
+  agree(failure);
+  if (comm->me == 0) {
+    // Test hook (tests/regression/test_checkpoint.py): hold the complete but uncommitted
+    // checkpoint so that the test can kill the run between writing and committing.
+    // ISPHDEM_CHECKPOINT_PAUSE="<DEM step> <seconds>" pauses at that step's checkpoint only.
+    long long pause_step = -1;
+    double pause_seconds = 0.0;
+    if (const char *pause = std::getenv("ISPHDEM_CHECKPOINT_PAUSE"))
+      std::sscanf(pause, "%lld %lf", &pause_step, &pause_seconds);
+    if (pause_step == step) {
+      utils_print("fix isph/fluid: checkpoint " + folder.string() + " written, pausing before the commit\n");
+      if (screen) fflush(screen);
+      std::this_thread::sleep_for(std::chrono::duration<double>(pause_seconds));
+    }
+    std::error_code ec;
+    fs::path previous;
+    if (fs::is_symlink(fs::symlink_status(link))) previous = fs::read_symlink(link, ec);
+    const fs::path staged = link.string() + ".tmp";
+    fs::remove(staged, ec);
+    fs::create_symlink(folder.filename(), staged, ec); // relative: the set can move as a whole
+    if (!ec) fs::rename(staged, link, ec);
+    if (ec) failure = "cannot point '" + link.string() + "' at '" + folder.string() + "': " + ec.message();
+    else if (!previous.empty() && previous != folder.filename())
+      fs::remove_all(link.parent_path() / previous, ec);
+  }
+  agree(failure);
+  last_checkpoint_ = link.string() + " (" + folder.string() + ", DEM step " + std::to_string(step) +
+                     ", fluid time " + std::to_string(solver_->time()) + ")";
+  if (comm->me == 0) utils_print("fix isph/fluid: checkpoint " + last_checkpoint_ + "\n");
+}
+
+// 'restart PATH': the fluid state of a checkpoint (the folder or link PATH, or a fluid.h5 file)
+// replaces the freshly built fluid. The script reads the LIGGGHTS half first (read_restart
+// PATH/liggghts.restart), so the DEM step must be the checkpoint's.
+void FixIsphFluid::read_checkpoint() {
+  namespace fs = std::filesystem;
+  const std::string prefix = "fix isph/fluid: restart: ";
+  const fs::path given(restart_path_);
+  const fs::path file = fs::is_directory(given) ? given / "fluid.h5" : given;
+  std::string failure;
+  isph::Checkpoint checkpoint;
+  try {
+    checkpoint = isph::read_checkpoint(file.string(), solver_->settings());
+  } catch (const std::exception &e) {
+    failure = prefix + e.what();
+  }
+  if (failure.empty() && checkpoint.host_step != update->ntimestep)
+    failure = prefix + "'" + file.string() + "' holds DEM step " + std::to_string(checkpoint.host_step) +
+              ", LIGGGHTS is at step " + std::to_string(update->ntimestep) +
+              ": read_restart the liggghts.restart of the same checkpoint before this fix";
+  if (failure.empty() && checkpoint.host_step % every_ != 0)
+    failure = prefix + "DEM step " + std::to_string(checkpoint.host_step) +
+              " is not a multiple of 'every' " + std::to_string(every_);
+  if (failure.empty()) {
+    try {
+      solver_->restore(std::move(checkpoint.state));
+    } catch (const std::exception &e) {
+      failure = prefix + "'" + file.string() + "': " + e.what();
+    }
+  }
+  if (!failure.empty()) error->all(FLERR, failure.c_str());
+  last_checkpoint_ = restart_path_ + " (read at DEM step " + std::to_string(update->ntimestep) + ")";
+}
+
 // A PPE solve that stopped at its iteration limit above the tolerance: warn (the first time and
 // every 1000th) or stop, by `ppe_check`, after writing an output of the state.
 void FixIsphFluid::check_ppe() {
@@ -481,7 +675,7 @@ void FixIsphFluid::check_ppe() {
                 solver_->settings().ppe.tolerance, solver_->settings().ppe.max_iterations);
   if (ppe_failure_is_error_) {
     write_output();
-    fail_one(message);
+    fail_one(message + last_checkpoint_note());
   }
   if (ppe_warnings_++ % 1000 == 0 && comm->me == 0) error->warning(FLERR, message);
 }
@@ -517,13 +711,17 @@ void FixIsphFluid::end_of_step() {
   }
   if (!failure.empty()) {
     write_output(); // the state that failed, for inspection
-    fail_one(failure);
+    fail_one(failure + last_checkpoint_note());
   }
   wall_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ppe_iterations_ += solver_->last_step().ppe.iterations;
+  ++steps_taken_;
   check_ppe();
   check_time_step();
   if (output_every_ > 0 && solver_->steps() % output_every_ == 0) write_output();
+  if (probe_every_ > 0 && solver_->steps() % probe_every_ == 0) write_probe_row();
+  if (progress_every_ > 0 && solver_->steps() % progress_every_ == 0) print_progress();
+  if (checkpoint_every_ > 0 && solver_->steps() % checkpoint_every_ == 0) write_checkpoint();
 }
 
 // (fluid steps per wall-clock second over the last thermo interval, seconds left in this run),
@@ -544,6 +742,23 @@ std::pair<double, double> FixIsphFluid::progress() {
   return {steps_per_second_, steps_per_second_ > 0.0 ? fluid_steps_left / steps_per_second_ : 0.0};
 }
 
+// One line for long runs (keyword 'progress'): where the run is in DEM steps and simulated time,
+// the rate over the interval since the last evaluation, and the wall-clock time left at that rate.
+void FixIsphFluid::print_progress() {
+  const auto [rate, left] = progress();
+  if (comm->me != 0) return;
+  const double dt = every_ * update->dt;
+  const double end_time = solver_->time() + (update->laststep - update->ntimestep) / every_ * dt;
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "fix isph/fluid progress: DEM step " BIGINT_FORMAT " of " BIGINT_FORMAT
+                ", fluid step %ld, time %.6g of %.6g, %.3g fluid steps/s, %.3g s left\n",
+                update->ntimestep, update->laststep, solver_->steps(), solver_->time(), end_time,
+                rate, left);
+  utils_print(line);
+  if (screen) fflush(screen);
+}
+
 // Where the fluid's time went since the start, printed after each run (benchmarks parse it).
 void FixIsphFluid::post_run() {
   if (comm->me != 0) return;
@@ -557,11 +772,11 @@ void FixIsphFluid::post_run() {
                 "density %.6g s (%.1f%%), predictor %.6g s (%.1f%%), ppe_assembly %.6g s "
                 "(%.1f%%), ppe_solve %.6g s (%.1f%%), corrector %.6g s (%.1f%%), rest %.6g s "
                 "(%.1f%%); ppe_iterations_mean %.2f\n",
-                solver_->steps(), wall_seconds_, t.neighbours, 100 * t.neighbours / total,
+                steps_taken_, wall_seconds_, t.neighbours, 100 * t.neighbours / total,
                 t.density, 100 * t.density / total, t.predictor, 100 * t.predictor / total,
                 t.assembly, 100 * t.assembly / total, t.solve, 100 * t.solve / total,
                 t.corrector, 100 * t.corrector / total, rest, 100 * rest / total,
-                solver_->steps() > 0 ? double(ppe_iterations_) / solver_->steps() : 0.0);
+                steps_taken_ > 0 ? double(ppe_iterations_) / steps_taken_ : 0.0);
   utils_print(line);
 }
 
@@ -580,16 +795,79 @@ double FixIsphFluid::compute_vector(int n) {
   case g_steps_per_second: return progress().first;
   case g_time_left: return progress().second;
   default: {
-    const std::size_t probe = static_cast<std::size_t>(n - g_count);
-    if (3 * probe + 2 >= probes_.size()) { // after the probes: the level zones' water levels
-      const std::size_t zone = probe - probes_.size() / 3;
-      const auto &levels = solver_->levels();
-      return zone < levels.size() ? levels[zone] : 0.0;
+    const std::size_t column = static_cast<std::size_t>(n - g_count);
+    const auto &values = sensor_values();
+    return column < values.size() ? values[column] : 0.0;
+  }
+  }
+}
+
+// The sensors' columns after the last fluid step, evaluated once per step.
+const std::vector<double> &FixIsphFluid::sensor_values() {
+  if (sensor_step_ == solver_->steps() && sensor_values_.size() == sensor_columns_.size())
+    return sensor_values_;
+  sensor_values_.clear();
+  for (const Sensor &sensor : sensors_) {
+    switch (sensor.type) {
+    case Sensor::Type::probe: sensor_values_.push_back(isph::pressure_at(*solver_, sensor.point)); break;
+    case Sensor::Type::piezometer:
+      sensor_values_.push_back(isph::pressure_at(*solver_, sensor.point));
+      sensor_values_.push_back(isph::piezo_head_at(*solver_, sensor.point));
+      break;
+    case Sensor::Type::wave_gauge:
+      sensor_values_.push_back(isph::surface_elevation(*solver_, sensor.point.x));
+      break;
+    case Sensor::Type::outflow: sensor_values_.push_back(isph::volume_flux(*solver_, sensor.point.x)); break;
     }
-    return solver_->probe_pressure(
-        isph::Vec3(probes_[3 * probe], probes_[3 * probe + 1], probes_[3 * probe + 2]));
   }
+  for (std::size_t z = 0; z < solver_->settings().levels.size(); ++z) {
+    const auto &levels = solver_->levels();
+    sensor_values_.push_back(z < levels.size() ? levels[z] : 0.0);
   }
+  sensor_step_ = solver_->steps();
+  return sensor_values_;
+}
+
+// The CSV of 'probe_output': a header, then one row per N fluid steps. A restarted run keeps
+// the rows up to its DEM step and drops those a stopped run wrote past its checkpoint.
+void FixIsphFluid::start_probe_file() {
+  if (probe_every_ == 0 || comm->me != 0) return;
+  std::vector<std::string> kept;
+  if (solver_->restored()) {
+    std::ifstream old(probe_file_);
+    std::string line;
+    while (std::getline(old, line)) {
+      const bool header = kept.empty();
+      if (header || std::atoll(line.c_str()) <= update->ntimestep) kept.push_back(line);
+    }
+  }
+  std::ofstream file(probe_file_, std::ios::trunc);
+  if (!file) fail_one("fix isph/fluid: probe_output: cannot write '" + probe_file_ + "'");
+  if (kept.empty()) {
+    file << "step,time";
+    for (const auto &name : sensor_columns_) file << "," << name;
+    file << "\n";
+  }
+  for (const auto &line : kept) file << line << "\n";
+  if (!solver_->restored()) {
+    file.close();
+    write_probe_row();
+  }
+}
+
+void FixIsphFluid::write_probe_row() {
+  if (probe_every_ == 0 || comm->me != 0) return; // the fluid is whole on rank 0
+  const auto &values = sensor_values();
+  std::ofstream file(probe_file_, std::ios::app);
+  char cell[32];
+  file << update->ntimestep;
+  std::snprintf(cell, sizeof cell, ",%.12g", solver_->time());
+  file << cell;
+  for (double v : values) {
+    std::snprintf(cell, sizeof cell, ",%.12g", v);
+    file << cell;
+  }
+  file << "\n";
 }
 
 } // namespace isphdem

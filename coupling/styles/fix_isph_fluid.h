@@ -10,6 +10,8 @@
 #include "fix.h"
 #include "fluid_coupler.h"
 
+#include "isph/vec3.h"
+
 #include <chrono>
 #include <memory>
 #include <utility>
@@ -55,9 +57,13 @@ private:
   void write_output();
   void check_time_step();
   void check_ppe();
+  void write_checkpoint();
+  void read_checkpoint();
+  std::string last_checkpoint_note() const;
   void utils_print(const std::string &text);
   void fail_one(const std::string &message);
   std::pair<double, double> progress();
+  void print_progress();
 
   std::unique_ptr<isph::FluidSolver> solver_;
   std::vector<FluidCoupler *> couplers_;
@@ -66,7 +72,26 @@ private:
   int output_every_ = 0;      // in fluid steps; 0: no output
   std::string output_path_ = "isph_output";
   std::vector<std::string> fill_regions_, solid_regions_;
-  std::vector<double> probes_; // x y z of each pressure probe
+  // Flume instruments (isph/probes.h), in the order of the script: each adds its columns to
+  // the thermo globals after g_count, and to the CSV of 'probe_output'.
+  struct Sensor {
+    enum class Type { probe, piezometer, wave_gauge, outflow } type;
+    isph::Vec3 point; // the point (probe, piezometer) or x in point.x (wave gauge, outflow)
+  };
+  std::vector<Sensor> sensors_;
+  std::vector<std::string> sensor_columns_; // column names, the level zones' levels last
+  std::vector<double> sensor_values_;       // of fluid step sensor_step_
+  long sensor_step_ = -1;
+  int probe_every_ = 0;                     // CSV row every N fluid steps; 0: no file
+  std::string probe_file_;
+  const std::vector<double> &sensor_values();
+  void start_probe_file();
+  void write_probe_row();
+  int progress_every_ = 0;      // print a progress line every N fluid steps; 0: none
+  int checkpoint_every_ = 0;    // in fluid steps; 0: no checkpoints
+  std::string checkpoint_path_; // the link to the last complete checkpoint folder
+  std::string last_checkpoint_; // its folder, once one is written (or read)
+  std::string restart_path_;    // checkpoint to start from ('restart')
   struct PorousZone {
     std::string region;
     double porosity, d50;
@@ -78,6 +103,7 @@ private:
   bool ppe_failure_is_error_ = false;
   double wall_seconds_ = 0.0; // wall time spent in fluid steps
   long ppe_iterations_ = 0;   // summed over fluid steps
+  long steps_taken_ = 0;      // fluid steps taken by this fix (a restart's count from its start)
   long progress_step_ = -1;   // fluid step of the last progress() evaluation
   std::chrono::steady_clock::time_point progress_clock_;
   double steps_per_second_ = 0.0;

@@ -274,6 +274,18 @@ void FluidSolver::set_grains(SolidPhase grains, const GrainOptions &options) {
 }
 
 std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, std::size_t *removed) {
+  if (restored_) { // the state holds the blocks, with the water around them already removed
+    if (walls_claimed_ >= wall_blocks_.size())
+      throw std::invalid_argument("isph: restart: the checkpoint holds " + std::to_string(wall_blocks_.size()) +
+                                  " moving-wall blocks, this scene adds more");
+    const std::size_t b = walls_claimed_++;
+    if (wall_blocks_[b].force.size() != positions.size())
+      throw std::invalid_argument("isph: restart: moving-wall block " + std::to_string(b + 1) + " has " +
+                                  std::to_string(wall_blocks_[b].force.size()) + " particles in the checkpoint, " +
+                                  std::to_string(positions.size()) + " atoms here");
+    if (removed) *removed = 0;
+    return b;
+  }
   if (prepared_) throw std::logic_error("isph: moving walls must be added before the first step");
   // Water closer than r0/2 to a wall particle would sit inside the body: remove it.
   const double reach = 0.5 * settings_.spacing;
@@ -288,6 +300,7 @@ std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, st
     if (!inside) keep.push_back(static_cast<std::uint32_t>(i));
   }
   if (removed) *removed = particles_.size() - keep.size();
+  removed_by_walls_ += static_cast<long>(particles_.size() - keep.size());
   particles_.reorder(keep);
   particles_.resize(keep.size());
   WallBlock block;
@@ -1336,6 +1349,10 @@ void FluidSolver::control_levels() {
 
 StepReport FluidSolver::step(double dt) {
   if (!(dt > 0.0)) throw std::invalid_argument("isph: time step must be > 0");
+  if (restored_ && walls_claimed_ != wall_blocks_.size())
+    throw std::invalid_argument("isph: restart: the checkpoint holds " + std::to_string(wall_blocks_.size()) +
+                                " moving-wall blocks (fix isph/wall), this scene moves " +
+                                std::to_string(walls_claimed_));
   StepReport report;
   auto t0 = Clock::now();
   // 1. Neighbour search, with a cell sort now and then for memory locality.
@@ -1389,11 +1406,18 @@ StepReport FluidSolver::step(double dt) {
     report.free_surface_particles += particles_.free_surface[i];
     if (particles_.kind[i] != Kind::fluid) continue;
     const Vec3 &r = particles_.position[i];
-    if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z) ||
-        !std::isfinite(particles_.pressure[i]))
+    const Vec3 &v = particles_.velocity[i];
+    const auto finite = [](const Vec3 &a) {
+      return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z);
+    };
+    if (!finite(r) || !finite(v) || !std::isfinite(particles_.pressure[i])) {
+      char what[200];
+      std::snprintf(what, sizeof what, "position (%g, %g, %g), velocity (%g, %g, %g), pressure %g",
+                    r.x, r.y, r.z, v.x, v.y, v.z, particles_.pressure[i]);
       throw std::runtime_error("isph: particle " + std::to_string(particles_.id[i]) +
-                               " has a non-finite position or pressure at step " +
-                               std::to_string(steps_ + 1));
+                               " has a non-finite value at step " + std::to_string(steps_ + 1) +
+                               ": " + what);
+    }
     // A particle beyond a bounded face of the box (an open top, or through a wall's layers)
     // has left the fluid domain: stop rather than lose it.
     for (int a = 0; a < settings_.dimension; ++a) {
@@ -1421,19 +1445,102 @@ StepReport FluidSolver::step(double dt) {
   return report;
 }
 
-double FluidSolver::probe_pressure(const Vec3 &point) const {
-  double sum = 0.0, weight = 0.0;
-  const double reach2 = settings_.support() * settings_.support();
-  for (std::size_t j = 0; j < particles_.size(); ++j) {
-    const Vec3 r = settings_.box.minimum_image(particles_.position[j] - point);
-    const double r2 = norm2(r);
-    if (r2 >= reach2) continue;
-    const double w = kernel_.value(std::sqrt(r2)) * particles_.mass[j] /
-                     (particles_.porosity[j] * settings_.density);
-    sum += w * particles_.pressure[j];
-    weight += w;
+// The solver's members that make up a SolverState, paired with their place in it: the one list
+// that state() and restore() go through.
+template <class State, class Solver, class F>
+void FluidSolver::pair_state(State &st, Solver &solver, F &&f) {
+  f(st.particles, solver.particles_);
+  f(st.time, solver.time_);
+  f(st.steps, solver.steps_);
+  f(st.next_id, solver.next_id_);
+  f(st.wall_reflections, solver.wall_reflections_);
+  f(st.particles_added, solver.particles_added_);
+  f(st.particles_removed, solver.particles_removed_);
+  f(st.levels, solver.levels_);
+  f(st.medium_porosity, solver.medium_porosity_);
+  f(st.pressure_gradient, solver.pressure_gradient_);
+  f(st.piezo_head, solver.piezo_head_);
+  f(st.hydraulic_gradient, solver.hydraulic_gradient_);
+  f(st.last_ppe, solver.last_.ppe);
+  f(st.removed_by_walls, solver.removed_by_walls_);
+}
+
+SolverState FluidSolver::state() const {
+  SolverState st;
+  pair_state(st, *this, [](auto &saved, const auto &member) { saved = member; });
+  for (const WallBlock &block : wall_blocks_)
+    st.moving_walls.push_back({block.first_id, block.force, block.added_mass});
+  return st;
+}
+
+void FluidSolver::restore(SolverState st) {
+  if (!wall_blocks_.empty() || prepared_)
+    throw std::logic_error("isph: restart: restore a solver right after building it");
+  const Particles &p = st.particles;
+  const std::size_t n = p.size();
+  bool consistent = true;
+  st.particles.for_each_field([&](const auto &field) { consistent = consistent && field.size() == n; });
+  if (!consistent) throw std::invalid_argument("isph: restart: the particle fields differ in length");
+  // The scene this solver was built from must be the checkpoint's: same walls (built from the
+  // box faces, layers and solid regions), same water up to what the level zones moved.
+  std::size_t walls_here = 0, fluid_here = 0, walls_there = 0, fluid_there = 0, moving = 0;
+  for (Kind k : particles_.kind) (k == Kind::fluid ? fluid_here : walls_here)++;
+  for (Kind k : p.kind) {
+    if (k == Kind::moving_wall) ++moving;
+    else (k == Kind::fluid ? fluid_there : walls_there)++;
   }
-  return weight > 0.0 ? sum / weight + dot(settings_.mean_pressure_gradient, point) : 0.0;
+  std::size_t in_blocks = 0;
+  for (const auto &block : st.moving_walls) in_blocks += block.force.size();
+  if (moving != in_blocks)
+    throw std::invalid_argument("isph: restart: the checkpoint's moving-wall blocks list " +
+                                std::to_string(in_blocks) + " particles, it holds " + std::to_string(moving));
+  if (walls_there != walls_here)
+    throw std::invalid_argument("isph: restart: the checkpoint has " + std::to_string(walls_there) +
+                                " wall particles, this scene " + std::to_string(walls_here) +
+                                " (walls, wall_layers, solid or the box differ)");
+  const long expected = static_cast<long>(fluid_here) + st.particles_added - st.particles_removed -
+                        st.removed_by_walls;
+  if (static_cast<long>(fluid_there) != expected)
+    throw std::invalid_argument(
+        "isph: restart: the checkpoint has " + std::to_string(fluid_there) +
+        " fluid particles, this scene fills " + std::to_string(fluid_here) +
+        (st.particles_added || st.particles_removed || st.removed_by_walls
+             ? " (+" + std::to_string(st.particles_added) + " - " + std::to_string(st.particles_removed) +
+                   " by level control, - " + std::to_string(st.removed_by_walls) +
+                   " under moving walls = " + std::to_string(expected) + ")"
+             : std::string()) +
+        " (the fill regions or the box differ)");
+  if (st.levels.size() != settings_.levels.size() && !(st.levels.empty() && st.steps == 0))
+    throw std::invalid_argument("isph: restart: the checkpoint has " + std::to_string(st.levels.size()) +
+                                " level zones, this scene " + std::to_string(settings_.levels.size()));
+  const auto sized = [n](std::size_t size, const char *name) {
+    if (size != 0 && size != n)
+      throw std::invalid_argument(std::string("isph: restart: field ") + name + " has " +
+                                  std::to_string(size) + " values for " + std::to_string(n) + " particles");
+  };
+  sized(st.medium_porosity.size(), "medium_porosity");
+  sized(st.pressure_gradient.size(), "pressure_gradient");
+  sized(st.piezo_head.size(), "piezo_head");
+  sized(st.hydraulic_gradient.size(), "hydraulic_gradient");
+  if (!site_porosity_.empty() && st.medium_porosity.empty() && st.steps > 0)
+    throw std::invalid_argument("isph: restart: this scene has porous zones, the checkpoint no "
+                                "field medium_porosity (it was written without them)");
+  last_ = StepReport();
+  pair_state(st, *this, [](auto &saved, auto &member) { member = std::move(saved); });
+  for (auto &walls : st.moving_walls) {
+    WallBlock block;
+    block.first_id = walls.first_id;
+    block.force = std::move(walls.force);
+    block.added_mass = walls.added_mass;
+    wall_blocks_.push_back(std::move(block));
+  }
+  locate_moving_walls();
+  walls_claimed_ = 0;
+  last_.wall_reflections = wall_reflections_;
+  diagnostics_step_ = -1;
+  solids_moved_ = true;
+  prepared_ = true;
+  restored_ = true;
 }
 
 // Water volume: a particle with a complete kernel support (neither itself nor any neighbour on

@@ -36,6 +36,12 @@ def run_fix(isphdem, tmp_path, fix_args, np=1):
     (GOOD + " wall top", "keyword 'wall' expects faces among xlo xhi ylo yhi zlo zhi"),
     (GOOD + " ppe_solver magic", "keyword 'ppe_solver' expects one of isph-cg eigen-cg"),
     (GOOD.replace("gravity 0 -9.81 0", "gravity 0 -9.81 1"), "gz must be 0"),
+    (GOOD + " checkpoint 10 ck", "keyword 'checkpoint' expects: checkpoint every N file PATH"),
+    (GOOD + " checkpoint every 0 file ck", "keyword 'checkpoint' expects every N with N >= 1"),
+    (GOOD + " probe_output every 5", "keyword 'probe_output' expects: probe_output every N file PATH"),
+    (GOOD + " wave_gauge 0.5", "keyword 'wave_gauge': x 0.5 lies outside the box"),
+    (GOOD.replace("gravity 0 -9.81 0", "gravity -9.81 0 0") + " wave_gauge 0.05",
+     "keyword 'wave_gauge' needs gravity along -y (2-d) or -z (3-d)"),
 ])
 def test_bad_input_is_refused_with_a_clear_message(isphdem, tmp_path, fix_args, message):
     proc = run_fix(isphdem, tmp_path, fix_args)
@@ -102,13 +108,27 @@ def test_ppe_that_does_not_converge_warns_or_stops(isphdem, tmp_path):
     assert "ERROR on proc 0: fix isph/fluid: the PPE did not converge at fluid step 1" in out
 
 
-def test_particle_leaving_the_domain_stops_the_run(isphdem, tmp_path):
+@pytest.mark.parametrize("checkpoint, note", [
+    ("", "; no checkpoints (keyword 'checkpoint')"),
+    ("checkpoint every 10 file ck", "; last checkpoint: ck (ck.30, DEM step 30, fluid time 0.03"),
+])
+def test_particle_leaving_the_domain_stops_the_run(isphdem, tmp_path, checkpoint, note):
     # Gravity upwards and no wall at the top: the water falls out through the top face.
     script = tmp_path / "in.test"
     fix = GOOD.replace("gravity 0 -9.81 0", "gravity 0 98.1 0")
     script.write_text(BOX.replace("timestep 1e-4", "timestep 1e-3") +
-                      f"fix water all isph/fluid {fix} dt_check off\nrun 400\n")
+                      f"fix water all isph/fluid {fix} dt_check off {checkpoint}\nrun 400\n")
     proc = run_script(isphdem, script, tmp_path, check=False)
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0
     assert "left the fluid domain at (" in out, out[-2000:]
+    assert note in out, out[-2000:]
+
+
+def test_progress_line_every_n_fluid_steps(isphdem, tmp_path):
+    proc = run_fix(isphdem, tmp_path, GOOD + " progress 1")
+    lines = [l for l in proc.stdout.splitlines() if l.startswith("fix isph/fluid progress:")]
+    assert len(lines) == 2, proc.stdout[-2000:]
+    assert lines[-1].startswith("fix isph/fluid progress: DEM step 2 of 2, fluid step 2, "
+                                "time 0.0002 of 0.0002, ")
+    assert lines[-1].endswith(" fluid steps/s, 0 s left")

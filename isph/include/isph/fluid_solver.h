@@ -69,6 +69,36 @@ struct StageTimes {
          corrector = 0.0;
 };
 
+// Everything a fluid step reads from the steps before it: the particles in their current order
+// (the order of the SPH sums, so a restarted run repeats them bit for bit), the pressure that
+// warm-starts the PPE, the porosity the smoothing lengths follow, the counters (time, steps,
+// next particle ID, level-control and wall-reflection counts) and the per-particle outputs of
+// the last step. The checkpoint file (isph/checkpoint.h) holds one of these.
+struct SolverState {
+  Particles particles;
+  double time = 0.0;
+  long steps = 0;
+  std::int64_t next_id = 0;
+  long wall_reflections = 0;
+  long particles_added = 0, particles_removed = 0;
+  std::vector<double> levels;             // measured level of each level zone
+  std::vector<double> medium_porosity;    // porous scenes: the medium's porosity per particle
+  std::vector<Vec3> pressure_gradient;    // porous scenes: <grad p> of the last corrector
+  std::vector<double> piezo_head;         // porous scenes: Eq. (56) of the last step
+  std::vector<Vec3> hydraulic_gradient;   // porous scenes: Eq. (57) of the last step
+  SolveReport last_ppe;                   // for the thermo output of the first restarted step
+  // Moving walls (fix isph/wall), one entry per block in the order they were added: the IDs of
+  // its particles (first_id, first_id + 1, ...), the last step's pressure force on each, its
+  // added mass; and the water removed where the blocks were placed.
+  struct MovingWalls {
+    std::int64_t first_id = 0;
+    std::vector<Vec3> force;
+    Vec3 added_mass;
+  };
+  std::vector<MovingWalls> moving_walls;
+  long removed_by_walls = 0;
+};
+
 class FluidSolver {
 public:
   // Validates the settings; throws std::invalid_argument naming the bad setting.
@@ -104,7 +134,8 @@ public:
 
   // Moving wall particles (resolved coupling, a caisson): adds `positions.size()` particles of
   // kind moving_wall, removing water closer than r0/2 to any of them (reported in
-  // *removed). Returns the block's handle. Call before the first step.
+  // *removed). Returns the block's handle. Call before the first step. On a restored solver
+  // (restore()) the blocks of the state are handed out instead, in the order they were added.
   std::size_t add_moving_walls(const std::vector<Vec3> &positions, std::size_t *removed = nullptr);
   // Imposes the block's positions, velocities and accelerations for the next step.
   void move_walls(std::size_t block, const std::vector<Vec3> &positions,
@@ -141,15 +172,28 @@ public:
   long steps() const { return steps_; }
   const StepReport &last_step() const { return last_; }
 
-  // Pressure at a point: the Shepard-normalised kernel average sum p_j V_j W / sum V_j W over
-  // fluid and wall particles within r_e (a pressure sensor; on a wall face it averages the fluid
-  // and the wall particles' extrapolated pressures). 0 where no particle is within reach.
-  double probe_pressure(const Vec3 &point) const;
+  // The axis along -g, or -1 when gravity is not along an axis of the box (or points up).
+  int up_axis() const;
 
   // Rebuilds neighbour lists and densities at the current positions (for tests and output).
   void update_neighbours_and_density();
 
+  // --- Checkpoint and restart ---
+  // A copy of the state (see SolverState).
+  SolverState state() const;
+  // Replaces this solver's particles and counters by a state saved from the same scene: this
+  // solver was built from the same input (fill, walls, solids, zones), so the state must hold
+  // the same wall particles and as many fluid particles as this fill plus those the level zones
+  // added minus those they removed. Throws std::invalid_argument naming what differs. The
+  // solver counts as prepared afterwards (masses are the state's, not recomputed).
+  void restore(SolverState state);
+  // After restore(): neighbour lists at the restored positions for the diagnostics, without
+  // recomputing the porosity, density or free surface the next step starts from.
+  void rebuild_neighbours() { build_neighbours(); }
+  bool restored() const { return restored_; }
+
 private:
+  template <class State, class Solver, class F> static void pair_state(State &st, Solver &solver, F &&f);
   Neighbourhood neighbourhood() const;
   double operator_density(std::size_t j) const;
   template <class Visit> void for_each_site(Visit &&visit) const;
@@ -176,7 +220,6 @@ private:
   bool variable_smoothing() const;
   double own_W(std::size_t i, double r) const;
   void compute_smoothing();
-  int up_axis() const;
   double measure_level(const LevelZone &zone, std::vector<std::size_t> *members) const;
   void control_levels();
 
@@ -223,6 +266,9 @@ private:
   long particles_added_ = 0, particles_removed_ = 0;
   bool solids_moved_ = false; // solid_bins_ must be rebuilt
   bool prepared_ = false;
+  bool restored_ = false;
+  long removed_by_walls_ = 0;    // water removed where moving walls were placed
+  std::size_t walls_claimed_ = 0; // restored blocks handed out by add_moving_walls
   std::vector<double> piezo_head_;
   std::vector<Vec3> hydraulic_gradient_;
   std::vector<std::uint8_t> active_; // fluid flags handed to the neighbour search
