@@ -6,8 +6,9 @@ gives, read from its log (thermo) and its sphere dumps. Used by plot.py and the 
 Thermo columns of in.breakwater (stages 2-3): time, v_slide (caisson x displacement, cm),
 v_settle (caisson centre's drop, cm), v_rotation (degrees, clockwise with the sea on the left
 positive: the harbour face goes down), v_seepage_angle (the water velocity the spheres at the
-harbour-side crest see, degrees above the horizontal), f_water[11] / f_water[12] (the sea and
-harbour levels the level zones measure), and in stage 3 f_pipe[7] (spheres that have piped),
+harbour-side crest see, degrees above the horizontal), f_water[11] / f_water[12] (wave gauges
+in the sea and harbour basins), f_water[13] / f_water[14] (the sea and harbour levels the
+level zones measure), and in stage 3 f_pipe[7] (spheres that have piped),
 f_pipe[3], f_pipe[4], f_pipe[6] (time, x, z of the first piping). LIGGGHTS' thermo header names
 them without the f_ and v_ prefixes, cut to 8 characters ("water[11", "seepage_", "pipe[7]"):
 those are the keys of the thermo columns here."""
@@ -71,8 +72,10 @@ def summarise(log_path, out_dir, geometry, dt_dem):
     """Numbers of a stage-2 or stage-3 run (the release run: the last thermo block)."""
     t = thermo.read_thermo(log_path)
     hold = thermo.read_thermo(log_path, block=-2)
-    level_sea = np.concatenate([hold["water[11"], t["water[11"]])
-    level_harbour = np.concatenate([hold["water[12"], t["water[12"]])
+    level_sea = np.concatenate([hold["water[13"], t["water[13"]])
+    level_harbour = np.concatenate([hold["water[14"], t["water[14"]])
+    gauge_sea = np.concatenate([hold["water[11"], t["water[11"]])
+    gauge_harbour = np.concatenate([hold["water[12"], t["water[12"]])
     settled = np.concatenate([hold["Time"], t["Time"]]) >= 0.3  # after the first basin oscillation
     heads = basin_heads(out_dir, geometry)
     late = heads[:, 0] >= 0.3
@@ -87,6 +90,9 @@ def summarise(log_path, out_dir, geometry, dt_dem):
         # piezo head, against the script's levels
         "sea_zone_error_cm": float(np.max(np.abs(level_sea[settled] - geometry["h_sea"]))),
         "harbour_zone_error_cm": float(np.max(np.abs(level_harbour[settled] - geometry["h_harbour"]))),
+        # the wave gauges between the toes and the zones (the top particle row + r0/2)
+        "sea_gauge_error_cm": float(np.max(np.abs(gauge_sea[settled] - geometry["h_sea"]))),
+        "harbour_gauge_error_cm": float(np.max(np.abs(gauge_harbour[settled] - geometry["h_harbour"]))),
         "sea_level_error_cm": float(np.max(np.abs(heads[late, 1] - geometry["h_sea"]))),
         "harbour_level_error_cm": float(np.max(np.abs(heads[late, 2] - geometry["h_harbour"]))),
     }
