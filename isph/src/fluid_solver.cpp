@@ -1522,7 +1522,7 @@ void FluidSolver::restore(SolverState st) {
   sized(st.pressure_gradient.size(), "pressure_gradient");
   sized(st.piezo_head.size(), "piezo_head");
   sized(st.hydraulic_gradient.size(), "hydraulic_gradient");
-  if (!site_porosity_.empty() && st.medium_porosity.empty() && st.steps > 0)
+  if (zone_points_ > 0 && st.medium_porosity.empty() && st.steps > 0)
     throw std::invalid_argument("isph: restart: this scene has porous zones, the checkpoint no "
                                 "field medium_porosity (it was written without them)");
   last_ = StepReport();
