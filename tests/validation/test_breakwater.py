@@ -36,7 +36,7 @@ def test_stage1_head_matches_darcy(isphdem, tmp_path):
 
 
 MOVABLE = {"stage": 3, "inputs": ROOT / "liggghts_inputs",
-           "mound_file": ROOT / "cases" / "breakwater" / "mound_packed.dump"}
+           "mound_file": ROOT / "cases" / "breakwater" / "mound_seated.dump"}
 
 
 def test_pack_stage_runs(isphdem, tmp_path):
@@ -46,7 +46,12 @@ def test_pack_stage_runs(isphdem, tmp_path):
         "stage": "pack", "inputs": ROOT / "liggghts_inputs", "mound_file": "m.dump",
         "settle_chunk": 20, "settle_max": 1, "rest_steps": 20}, timeout=900)
     spheres, step = stages.read_dump(tmp_path / "m.dump")
-    assert step == 0 and len(spheres["x"]) > 10000  # the mound's ~17 700 grains
+    # Cut short, the bed has not settled and fewer grains lie in the trapezoid than the ~16 500
+    # of the full packing; those written are the trimmed mound's (centres within d of the outline).
+    g = json.loads((ROOT / "cases" / "breakwater" / "geometry.json").read_text())
+    x, z = spheres["x"], spheres["z"]
+    assert step == 0 and len(x) > 1000
+    assert (x > g["x0"]).all() and (x < g["x3"]).all() and (z < g["Hm"] + 0.5).all()
 
 
 def test_movable_stages_start(isphdem, tmp_path):
