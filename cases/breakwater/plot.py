@@ -116,8 +116,7 @@ def plot_movable(out, log, geometry, dt_dem, plt):
     spheres carry piping flags, piping.png (slab snapshots, front over time); summary.json."""
     summary = stages.summarise(log, out, geometry, dt_dem)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    t = stages.thermo.read_thermo(log)
-    hold = stages.thermo.read_thermo(log, block=-2)
+    hold, t = stages.hold_and_release(log)
     fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     axes[0].plot(t["Time"], t["slide"], label="slide (x)")
     axes[0].plot(t["Time"], t["settle"], label="settlement")
@@ -133,7 +132,7 @@ def plot_movable(out, log, geometry, dt_dem, plt):
     axes[2].plot([], [], "C0", label="sea zone level - target (dotted: gauge)")
     axes[2].plot([], [], "C1", label="harbour zone level - target (dotted: gauge)")
     axes[2].axhspan(-0.2, 0.2, color="0.9", label="+-2 mm")
-    axes[2].set(xlabel="t (s)", ylabel="cm")
+    axes[2].set(xlabel="t (s)", ylabel="cm", ylim=(-1.0, 1.0))  # the first step starts from 0
     axes[2].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "motion.png", dpi=120)

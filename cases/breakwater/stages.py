@@ -68,10 +68,25 @@ def piping_front(out_dir, dt_dem, levels=(0.05, 0.5)):
     return np.array(rows)
 
 
+def hold_and_release(log_path):
+    """The thermo of a stage-2 or stage-3 run: (hold, release), the release's runs of 0.05 s
+    joined into one table (column -> array)."""
+    blocks = []
+    for k in range(1000):
+        try:
+            block = thermo.read_thermo(log_path, block=k)
+        except IndexError:
+            break
+        if "rotation" in block:
+            blocks.append(block)
+    hold, release = blocks[0], blocks[1:]
+    joined = {name: np.concatenate([b[name] for b in release]) for name in release[-1]}
+    return hold, joined
+
+
 def summarise(log_path, out_dir, geometry, dt_dem):
-    """Numbers of a stage-2 or stage-3 run (the release run: the last thermo block)."""
-    t = thermo.read_thermo(log_path)
-    hold = thermo.read_thermo(log_path, block=-2)
+    """Numbers of a stage-2 or stage-3 run."""
+    hold, t = hold_and_release(log_path)
     level_sea = np.concatenate([hold["water[13"], t["water[13"]])
     level_harbour = np.concatenate([hold["water[14"], t["water[14"]])
     gauge_sea = np.concatenate([hold["water[11"], t["water[11"]])
