@@ -11,6 +11,16 @@ BUILD = ROOT / "build"
 ISPHDEM = BUILD / "isphdem"
 LIGGGHTS = shutil.which("liggghts") or "/usr/bin/liggghts"
 
+# A one-type granular contact law for small coupled test scenes (kn = kt = 1e6 dyn/cm).
+GRANULAR_CONTACT = """pair_style gran model hooke/stiffness tangential history
+pair_coeff * *
+fix m_kn all property/global kn peratomtypepair 1 1e6
+fix m_kt all property/global kt peratomtypepair 1 1e6
+fix m_gn all property/global gamman peratomtypepair 1 1e3
+fix m_gt all property/global gammat peratomtypepair 1 1e3
+fix m_mu all property/global coefficientFriction peratomtypepair 1 0.5
+"""
+
 MPI_ENV = {
     "OMPI_ALLOW_RUN_AS_ROOT": "1",
     "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",

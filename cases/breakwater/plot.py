@@ -25,31 +25,11 @@ import seepage_reference  # noqa: E402
 import stages  # noqa: E402
 
 
-def read_dump(path):
-    lines = path.read_text().split("\n")
-    start = next(k for k, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
-    names = lines[start].split()[2:]
-    rows = np.array([[float(v) for v in line.split()] for line in lines[start + 1:] if line.strip()])
-    return {name: rows[:, k] for k, name in enumerate(names)}
-
-
-def far_heads(out_dir, x_sea, x_harbour):
-    """Heads of the open water far from the mound (interior particles), last fluid output."""
-    step = isph_output.list_steps(out_dir)[-1]
-    d = isph_output.read_step(step[2])
-    fluid = (d["kind"] == 0) & (d["free_surface"] == 0)
-    x = d["position"][:, 0]
-    return (float(np.median(d["piezo_head"][fluid & (x < x_sea)])),
-            float(np.median(d["piezo_head"][fluid & (x > x_harbour)])))
-
-
 def compare(out_dir, geometry, dx=0.25):
     """(spheres dict, reference head at the spheres, head difference, geometry used)."""
-    dumps = sorted(out_dir.glob("spheres.*.dump"), key=lambda p: int(p.name.split(".")[1]))
-    spheres = read_dump(dumps[-1])
+    spheres, _ = stages.read_dump(stages.dumps(out_dir)[-1])
     geo = dict(geometry)
-    geo["h_sea"], geo["h_harbour"] = far_heads(out_dir, 0.5 * geometry["x0"],
-                                               0.5 * (geometry["x3"] + 100.0))
+    geo["h_sea"], geo["h_harbour"] = stages.basin_head(isph_output.list_steps(out_dir)[-1][2], geometry)
     solution = seepage_reference.solve(geo, dx)
     head = spheres["f_seep[14]"]
     ref = solution.head_at(np.stack([spheres["x"], spheres["z"]], axis=1))
@@ -139,7 +119,7 @@ def plot_movable(out, log, geometry, dt_dem, plt):
     print("breakwater: " + ", ".join(f"{k} {v:.4g}" for k, v in summary.items() if isinstance(v, float)))
     if "piped_spheres" not in summary:
         return
-    files = [p for p in stages.dumps(out) if "f_pipe[11]" in p.read_text()[:2000]]
+    files = [p for p in stages.dumps(out) if "f_pipe[11]" in stages.dump_columns(p)]
     picks = [files[k] for k in sorted({0, len(files) // 3, 2 * len(files) // 3, len(files) - 1})]
     fig, axes = plt.subplots(len(picks) + 1, 1, figsize=(9, 2.2 * len(picks) + 3))
     for ax, path in zip(axes, picks):

@@ -23,18 +23,21 @@ import isph_output  # noqa: E402
 import thermo  # noqa: E402
 
 
-def basin_heads(out_dir, geometry):
-    """(time, sea head, harbour head) at each fluid output: the median piezo head of the interior
-    water far from the mound (x < x0 / 2, x > (x3 + L) / 2): the water levels the mound sees."""
-    rows = []
+def basin_head(path, geometry):
+    """(sea head, harbour head) in one fluid output: the median piezo head of the interior water
+    far from the mound (x < x0 / 2, x > (x3 + L) / 2): the water levels the mound sees."""
+    d = isph_output.read_step(path)
+    water = (d["kind"] == 0) & (d["free_surface"] == 0)
+    x = d["position"][:, 0]
     x_sea, x_harbour = 0.5 * geometry["x0"], 0.5 * (geometry["x3"] + 100.0)
-    for _, time, path in isph_output.list_steps(out_dir):
-        d = isph_output.read_step(path)
-        water = (d["kind"] == 0) & (d["free_surface"] == 0)
-        x = d["position"][:, 0]
-        rows.append([time, float(np.median(d["piezo_head"][water & (x < x_sea)])),
-                     float(np.median(d["piezo_head"][water & (x > x_harbour)]))])
-    return np.array(rows)
+    return (float(np.median(d["piezo_head"][water & (x < x_sea)])),
+            float(np.median(d["piezo_head"][water & (x > x_harbour)])))
+
+
+def basin_heads(out_dir, geometry):
+    """(time, sea head, harbour head) at each fluid output (basin_head)."""
+    return np.array([[time, *basin_head(path, geometry)]
+                     for _, time, path in isph_output.list_steps(out_dir)])
 
 
 def read_dump(path):
@@ -45,6 +48,15 @@ def read_dump(path):
     names = lines[start].split()[2:]
     rows = np.array([[float(v) for v in line.split()] for line in lines[start + 1:] if line.strip()])
     return {name: rows[:, k] for k, name in enumerate(names)}, step
+
+
+def dump_columns(path):
+    """The column names of a dump, from its header alone."""
+    with open(path) as f:
+        for line in f:
+            if line.startswith("ITEM: ATOMS"):
+                return line.split()[2:]
+    return []
 
 
 def dumps(out_dir):
@@ -58,9 +70,9 @@ def piping_front(out_dir, dt_dem, levels=(0.05, 0.5)):
     the x where the piped spheres' x-quantiles `levels` lie; nan before any sphere has piped)."""
     rows = []
     for path in dumps(out_dir):
-        spheres, step = read_dump(path)
-        if "f_pipe[11]" not in spheres:
+        if "f_pipe[11]" not in dump_columns(path):
             continue
+        spheres, step = read_dump(path)
         piped = spheres["f_pipe[11]"] > 0.5
         x = spheres["x"][piped]
         quantiles = [float(np.quantile(x, q)) if x.size else np.nan for q in levels]

@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import ISPHDEM, MPI_ENV, ROOT, run_script
+from conftest import GRANULAR_CONTACT, ISPHDEM, MPI_ENV, ROOT, run_script
 
 sys.path.insert(0, str(ROOT / "scripts"))
 from isph_output import read_checkpoint, read_xdmf  # noqa: E402
@@ -161,14 +161,7 @@ def test_checkpoint_of_another_scene_is_refused(tmp_path, change, message):
 # Coupled: five spheres (d = 0.5 cm, 2.65 g/cm3) sinking in 4 cm of water of a 3-d periodic
 # column (r0 = 0.5 cm, 10 DEM steps per fluid step), the last two in contact at the start
 # (granular contact law with history), with fix isph/porous and fix terzaghi/density.
-CONTACT = """pair_style gran model hooke/stiffness tangential history
-pair_coeff * *
-fix m_kn all property/global kn peratomtypepair 1 1e6
-fix m_kt all property/global kt peratomtypepair 1 1e6
-fix m_gn all property/global gamman peratomtypepair 1 1e3
-fix m_gt all property/global gammat peratomtypepair 1 1e3
-fix m_mu all property/global coefficientFriction peratomtypepair 1 0.5
-"""
+CONTACT = GRANULAR_CONTACT
 COUPLED_HEAD = """units cgs
 atom_style granular
 atom_modify map array sort 0 0
@@ -332,7 +325,7 @@ def test_piping_state_restarts(tmp_path):
     # falls (Eq. 64) and the totals count it; all of that must come back from the restart file.
     from test_terzaghi_script import FLUID as PIPE_FLUID, POROUS, SCENE as PIPE_SCENE
     fluid = PIPE_FLUID + " checkpoint every 3 file ${ck}"
-    fresh = PIPE_SCENE.format(fluid=fluid, porous=POROUS, extra="",
+    fresh = PIPE_SCENE.format(contact=GRANULAR_CONTACT, fluid=fluid, porous=POROUS, extra="",
                               coupling="fix pipe all terzaghi/density").replace("run 3", "run ${steps}")
     start, end = fresh.index("region domain"), fresh.index("group one")
     again = fresh[:start] + "read_restart ${from}/liggghts.restart\n" + fresh[end:]

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from conftest import ROOT, run_script
+from conftest import GRANULAR_CONTACT, ROOT, run_script
 from test_fluid_script import thermo_lines
 
 sys.path.insert(0, str(ROOT / "scripts"))
@@ -28,13 +28,7 @@ create_atoms 1 single 1.25 1.25 1.25 units box
 create_atoms 1 single 0.25 0.25 0.25 units box
 set atom * diameter 0.5 density 2.63
 group one id 1
-pair_style gran model hooke/stiffness tangential history
-pair_coeff * *
-fix m_kn all property/global kn peratomtypepair 1 1e6
-fix m_kt all property/global kt peratomtypepair 1 1e6
-fix m_gn all property/global gamman peratomtypepair 1 1e3
-fix m_gt all property/global gammat peratomtypepair 1 1e3
-fix m_mu all property/global coefficientFriction peratomtypepair 1 0.5
+{contact}
 region water block INF INF INF INF INF INF units box
 {fluid}
 {porous}
@@ -57,7 +51,7 @@ POROUS = "fix grains all isph/porous"
 
 def run_scene(isphdem, tmp_path, coupling, porous=POROUS, fluid=FLUID, extra="", np=1):
     script = tmp_path / "in.test"
-    script.write_text(SCENE.format(fluid=fluid, porous=porous, extra=extra, coupling=coupling))
+    script.write_text(SCENE.format(contact=GRANULAR_CONTACT, fluid=fluid, porous=porous, extra=extra, coupling=coupling))
     return run_script(isphdem, script, tmp_path, np=np, check=False)
 
 
