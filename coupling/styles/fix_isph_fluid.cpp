@@ -65,6 +65,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"alpha", "value", "150", "coefficient of the linear resistance, Eq. (7)"},
       {"beta", "value", "0.5", "coefficient of the non-linear resistance, Eq. (8)"},
       {"porosity_min", "value", "0.2", "floor of the porosity computed by Eq. (32)"},
+      {"turbulence", "none|smagorinsky Cs C", "none",
+       "eddy viscosity of Eq. (5): nu_T = (Cs r0)^2 |S| (Smagorinsky; Cs 0 turns it off), or none (nu_T = 0)"},
       {"head_datum", "z", "0", "height (along -g) where the piezo head Eq. (56) is zero"},
       {"every", "N", "1", "one fluid step every N DEM steps: dt_ISPH = N dt"},
       {"gamma", "value", "0.01", "relaxation coefficient of the stabilized PPE, Eq. (31)"},
@@ -242,6 +244,17 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     else if (key == "alpha") s.alpha = number(k++, "alpha");
     else if (key == "beta") s.beta = number(k++, "beta");
     else if (key == "porosity_min") s.porosity_min = number(k++, "porosity_min");
+    else if (key == "turbulence") {
+      const std::string model = word(k++, "turbulence");
+      if (model == "none") s.smagorinsky = 0.0;
+      else if (model == "smagorinsky") {
+        if (k + 1 >= narg || std::strcmp(arg[k], "Cs") != 0)
+          fail("keyword 'turbulence smagorinsky' expects: turbulence smagorinsky Cs C");
+        s.smagorinsky = number(k + 1, "turbulence smagorinsky Cs");
+        if (!(s.smagorinsky >= 0.0)) fail("keyword 'turbulence smagorinsky': Cs must be >= 0 (0: no model)");
+        k += 2;
+      } else fail("keyword 'turbulence' expects none or smagorinsky, got '" + model + "'");
+    }
     else if (key == "head_datum") s.head_datum = number(k++, "head_datum");
     else if (key == "every") {
       every_ = integer(k++, "every");
@@ -457,6 +470,9 @@ void FixIsphFluid::report_settings() {
                                   "alpha " + std::to_string(s.alpha) + ", beta " + std::to_string(s.beta) + ")")
       << (porous_zones_.empty() && couplers_.empty() ? " (porosity 1 everywhere, no coupling)" : "")
       << "\n";
+  if (s.smagorinsky > 0.0)
+    out << "  turbulence: Smagorinsky eddy viscosity in Eq. (5), nu_T = (Cs r0)^2 |S|, Cs " << s.smagorinsky
+        << (s.viscosity > 0.0 ? "" : " (inactive: nu = 0 turns the viscous term off)") << "\n";
   // The other effects, each once: the coupling fixes (in the order they joined) and level control.
   for (const auto *c : couplers_) out << "  " << c->effect() << "\n";
   for (const auto &zone : s.levels)
@@ -538,6 +554,15 @@ void FixIsphFluid::write_output() {
   if (solver_->porous()) {
     scalars.push_back({"piezo_head", &solver_->piezo_head()});
     vectors.push_back({"hydraulic_gradient", &solver_->hydraulic_gradient()});
+  }
+  // nu_T of the last predictor; zero before the first step (the same fields in every output).
+  std::vector<double> no_eddy_viscosity;
+  if (solver_->settings().smagorinsky > 0.0) {
+    if (solver_->eddy_viscosity().size() == p.size()) scalars.push_back({"eddy_viscosity", &solver_->eddy_viscosity()});
+    else {
+      no_eddy_viscosity.assign(p.size(), 0.0);
+      scalars.push_back({"eddy_viscosity", &no_eddy_viscosity});
+    }
   }
   try {
     output_->write(p, p.size(), solver_->time(), solver_->steps(), scalars, vectors);

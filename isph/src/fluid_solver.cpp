@@ -656,9 +656,20 @@ void FluidSolver::predict(double dt) {
   const auto &porosity = particles_.porosity;
   const bool no_slip = s.no_slip;
   const bool viscous = s.viscosity > 0.0;
+  const bool turbulent = viscous && s.smagorinsky > 0.0;
   const bool porous_scene = porous();
   const bool grains = has_grains();
   if (grains) resistance_.assign(n, 0.0);
+  // The velocity a neighbour j shows particle i in the viscous terms: a no-slip wall the
+  // velocity that puts v = v_w on the wall itself, 2 v_w - (Shepard average of the water around
+  // it) (Adami, Hu & Adams 2012; with v_w alone the no-slip plane sits inside the wall layers and
+  // a 20-particle Poiseuille channel runs 15 % fast); a slip wall i's (no shear across it).
+  if (viscous && no_slip) extrapolate_wall_velocity(nb);
+  const auto wall_value = [&](std::size_t i, std::size_t j) {
+    if (!is_wall(kind[j])) return v[j];
+    return no_slip ? wall_velocity_[j] : v[i];
+  };
+  if (turbulent) compute_eddy_viscosity(nb, wall_value);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) {
@@ -673,12 +684,26 @@ void FluidSolver::predict(double dt) {
       const auto density = [&](std::size_t j) {
         return operator_density(j);
       };
-      const auto value = [&](std::size_t j) {
-        if (!is_wall(kind[j])) return v[j];
-        return no_slip ? v[j] : v[i];
-      };
-      acceleration += laplacian_volume<Vec3>(nb, i, density, value) *
-                      effective_viscosity(s.viscosity, 0.0, eps);
+      const auto value = [&](std::size_t j) { return wall_value(i, j); };
+      if (!turbulent) {
+        acceleration += laplacian_volume<Vec3>(nb, i, density, value) *
+                        effective_viscosity(s.viscosity, 0.0, eps);
+      } else {
+        // Eq. (5) with a nu_T that varies from particle to particle: the pair viscosity
+        // nu_f + (nu_T,i + nu_T,j) / 2 inside the sum of Eq. (21), the SPH form of
+        // div((nu_f + nu_T) grad v_D), which conserves momentum pair by pair. A wall neighbour
+        // takes i's nu_T.
+        const Vec3 v_i = v[i];
+        Vec3 sum;
+        for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+          const auto j = nb.list[k];
+          const Vec3 r = nb.r_ij(i, j);
+          const double nu_t = 0.5 * (eddy_viscosity_[i] + (is_wall(kind[j]) ? eddy_viscosity_[i] : eddy_viscosity_[j]));
+          sum += (value(j) - v_i) * (laplacian_volume_coefficient(nb, i, j, r, nb.mass(i, j) / density(j)) *
+                                     effective_viscosity(s.viscosity, nu_t, eps));
+        }
+        acceleration += sum;
+      }
     }
     if (grains) {
       // Eq. (9)-(12) on the relative Darcy velocity u = v_D - eps v_s, point-implicitly:
@@ -702,6 +727,50 @@ void FluidSolver::predict(double dt) {
     }
     if (s.dimension == 2) predicted_velocity_[i].z = 0.0;
   }
+}
+
+// wall_velocity_[w] = 2 v_w - sum_f v_f W_wf / sum_f W_wf over the fluid neighbours f of each
+// wall particle w (v_w where it has none), the no-slip wall velocity of the viscous terms.
+void FluidSolver::extrapolate_wall_velocity(const Neighbourhood &nb) {
+  const std::size_t n = particles_.size();
+  const auto &kind = particles_.kind;
+  const auto &v = particles_.velocity;
+  wall_velocity_.resize(n);
+#pragma omp parallel for schedule(static)
+  for (std::size_t w = 0; w < n; ++w) {
+    wall_velocity_[w] = v[w];
+    if (!is_wall(kind[w])) continue;
+    Vec3 sum;
+    double weight = 0.0;
+    for (auto k = nb.list.begin(w); k < nb.list.end(w); ++k) {
+      const auto f = nb.list[k];
+      if (is_wall(kind[f])) continue;
+      const double W = nb.W(w, f, norm(nb.r_ij(w, f)));
+      sum += v[f] * W;
+      weight += W;
+    }
+    if (weight > 0.0) wall_velocity_[w] = v[w] * 2.0 - sum / weight;
+  }
+}
+
+// The Smagorinsky eddy viscosity of Eq. (5) at each fluid particle, nu_T = (Cs r0)^2 |S|, |S| from
+// the corrected velocity gradient (walls as the viscous term sees them); 0 at wall particles.
+template <class WallValue>
+void FluidSolver::compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall_value) {
+  const std::size_t n = particles_.size();
+  eddy_viscosity_.assign(n, 0.0);
+  const auto density = [&](std::size_t j) { return operator_density(j); };
+  const double cs = settings_.smagorinsky, delta = settings_.spacing;
+  double largest = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : largest)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (is_wall(particles_.kind[i])) continue;
+    const auto value = [&](std::size_t j) { return wall_value(i, j); };
+    const auto G = vector_gradient(nb, i, density, value, 0.25);
+    eddy_viscosity_[i] = smagorinsky_viscosity(cs, delta, strain_rate_magnitude(G));
+    largest = std::max(largest, eddy_viscosity_[i]);
+  }
+  max_eddy_viscosity_ = largest;
 }
 
 // Stabilized PPE, Eq. (31) with Eq. (26)-(27), as the SPD system -<lap p> = -source over the
@@ -1316,6 +1385,7 @@ void FluidSolver::control_levels() {
         if (!piezo_head_.empty()) piezo_head_.push_back(dot(s.gravity, r) / -norm(s.gravity) - s.head_datum);
         if (!hydraulic_gradient_.empty()) hydraulic_gradient_.push_back(hydraulic_gradient_[static_cast<std::size_t>(std::max(top[c], 0L))]);
         if (!pressure_gradient_.empty()) pressure_gradient_.push_back(Vec3());
+        if (!eddy_viscosity_.empty()) eddy_viscosity_.push_back(0.0);
         ++particles_added_;
         changed = true;
       }
@@ -1340,6 +1410,7 @@ void FluidSolver::control_levels() {
       };
       compact(piezo_head_);
       compact(hydraulic_gradient_);
+      compact(eddy_viscosity_);
       compact(pressure_gradient_);
       changed = true;
     }
@@ -1436,8 +1507,10 @@ StepReport FluidSolver::step(double dt) {
     if (particles_.kind[i] == Kind::fluid)
       max_speed = std::max(max_speed, norm(particles_.velocity[i]) / particles_.porosity[i]);
   report.dt_limit_cfl = max_speed > 0.0 ? settings_.cfl * settings_.h() / max_speed : 0.0;
-  report.dt_limit_viscous =
-      settings_.viscosity > 0.0 ? 0.125 * settings_.h() * settings_.h() / settings_.viscosity : 0.0;
+  // With turbulence, the largest nu_f + nu_T of the predictor (eps >= porosity_min enlarges nu_E
+  // inside porous zones by 1/eps; the limit is stated for open water, as without turbulence).
+  const double nu_max = settings_.viscosity + (settings_.smagorinsky > 0.0 ? max_eddy_viscosity_ : 0.0);
+  report.dt_limit_viscous = settings_.viscosity > 0.0 ? 0.125 * settings_.h() * settings_.h() / nu_max : 0.0;
   time_ += dt;
   ++steps_;
   control_levels();

@@ -24,6 +24,8 @@ SHORT = {
     "lobovsky": {"t_star": 0.02, "res": 30},
     "fluidised_bed": {"t_end": 0.003, "inputs": ROOT / "liggghts_inputs"},
     "quicksand": {"t_end": 0.003},
+    "smagorinsky_channel": {"t_end": 0.0005},
+    "fine_sand": {"steps": 5},
     "dem_mound": None,  # DEM only: run in full by tests/regression/test_dem_mound.py
 }
 CASES = sorted(p.parent.name for p in (ROOT / "cases").glob("*/in.*"))

@@ -157,6 +157,9 @@ public:
   // (computed when the scene is porous or compute_head() is called).
   const std::vector<double> &piezo_head() const { return piezo_head_; }
   const std::vector<Vec3> &hydraulic_gradient() const { return hydraulic_gradient_; }
+  // Smagorinsky eddy viscosity nu_T of Eq. (5) of each particle from the last predictor (empty
+  // without turbulence).
+  const std::vector<double> &eddy_viscosity() const { return eddy_viscosity_; }
   void compute_head();
 
   // Advances the fluid by dt: neighbours, density, predictor Eq. (23), free surface, PPE
@@ -206,6 +209,8 @@ private:
   void compute_density();
   void detect_free_surface();
   void predict(double dt);
+  template <class WallValue> void compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall_value);
+  void extrapolate_wall_velocity(const Neighbourhood &nb);
   void assemble_ppe(double dt);
   void correct(double dt);
   void shift(double dt);
@@ -242,6 +247,9 @@ private:
   // Work arrays of one step.
   std::vector<Vec3> predicted_velocity_, shift_;
   std::vector<double> beta_;
+  std::vector<Vec3> wall_velocity_;    // no-slip velocity of wall particles in the viscous terms
+  std::vector<double> eddy_viscosity_; // nu_T of Eq. (5) (Smagorinsky), when turbulence is on
+  double max_eddy_viscosity_ = 0.0;
   std::vector<double> medium_porosity_; // Eq. (32) at each particle, walls: their water's (porous scenes)
   SolidPhase solids_; // fixed zones' points, then the grains (rebuilt by set_grains)
   std::size_t zone_points_ = 0; // solids_[0, zone_points_) are the fixed zones

@@ -11,6 +11,9 @@
 #include "isph/neighbours.h"
 #include "isph/particles.h"
 
+#include <array>
+#include <cmath>
+
 namespace isph {
 
 // Solves B x = s for the first `dimension` components (the gradient correction). Returns false
@@ -117,6 +120,44 @@ bool gradient_corrected(const Neighbourhood &nb, std::size_t i, Density density,
       for (int b = 0; b < 3; ++b) B[a][b] += g[a] * r[b];
   }
   return solve_renormalised(B, nb.kernel.dimension(), min_eigenvalue, sum, result);
+}
+
+// The gradient of a vector field, row a = <grad phi_a>_i: Eq. (19) for each component with the
+// Bonet & Lok correction B_i^{-1} where B_i is well conditioned (exact for a linear field), the
+// uncorrected volume form sum_j V_j (phi_j - phi_i) (x) grad W_ij elsewhere.
+template <class Density, class Value>
+std::array<Vec3, 3> vector_gradient(const Neighbourhood &nb, std::size_t i, Density density,
+                                    Value value, double min_eigenvalue) {
+  const Vec3 phi_i = value(i);
+  std::array<Vec3, 3> sum{};
+  double B[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+    const auto j = nb.list[k];
+    const Vec3 r = nb.r_ij(i, j);
+    const Vec3 g = nb.grad_W(i, j, r) * (nb.mass(i, j) / density(j));
+    const Vec3 d = value(j) - phi_i;
+    for (int a = 0; a < 3; ++a) sum[a] += g * d[a];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) B[a][b] += g[a] * r[b];
+  }
+  std::array<Vec3, 3> result = sum;
+  for (int a = 0; a < 3; ++a) {
+    Vec3 corrected;
+    if (!solve_renormalised(B, nb.kernel.dimension(), min_eigenvalue, sum[a], corrected)) return sum;
+    result[a] = corrected;
+  }
+  return result;
+}
+
+// |S| = sqrt(2 S:S) of the strain rate S = (G + G^T) / 2, G[a][b] = d v_a / d x_b.
+inline double strain_rate_magnitude(const std::array<Vec3, 3> &G) {
+  double ss = 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      const double s_ab = 0.5 * (G[a][b] + G[b][a]);
+      ss += s_ab * s_ab;
+    }
+  return std::sqrt(2.0 * ss);
 }
 
 // Eq. (20): <grad phi>_i = rho_i sum_j m_j (phi_j / rho_j^2 + phi_i / rho_i^2) grad W_ij

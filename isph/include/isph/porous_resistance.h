@@ -18,6 +18,13 @@ inline double effective_viscosity(double nu, double nu_turbulent, double eps) {
   return (nu + nu_turbulent) / eps;
 }
 
+// The eddy viscosity of Eq. (5), Smagorinsky's model: nu_T = (Cs Delta)^2 |S|, with the filter
+// width Delta (the particle spacing r0 here) and |S| = sqrt(2 S:S) of the strain rate.
+inline double smagorinsky_viscosity(double cs, double delta, double strain_rate) {
+  const double l = cs * delta;
+  return l * l * strain_rate;
+}
+
 // Eq. (7): a(eps) = alpha nu_f (1 - eps)^2 / (eps^3 D50^2)
 inline double linear_resistance(double alpha, double nu, double eps, double d50) {
   if (eps >= 1.0 || d50 <= 0.0) return 0.0;

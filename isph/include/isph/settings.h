@@ -49,6 +49,9 @@ struct FluidSettings {
   bool smoothing_follows_volume = true;
   double density = 1.0;         // rho_f
   double viscosity = 0.0;       // nu_f, kinematic
+  // Smagorinsky constant Cs of the eddy viscosity in Eq. (5), nu_T = (Cs r0)^2 |S|; 0: no
+  // turbulence model (nu_T = 0).
+  double smagorinsky = 0.0;
   double gamma = 0.01;          // relaxation coefficient of Eq. (31)
   Vec3 gravity;                 // g
   // Mean pressure gradient G along periodic axes (pressure/length): the pressure is

@@ -22,6 +22,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -252,6 +253,44 @@ TEST(Operators, GradientCorrectedExactForLinearFieldAlsoAtCutSupport) {
         // A lattice corner still has a quarter (2D) or eighth (3D) of the support: none refused.
         EXPECT_EQ(refused, 0u) << label(dim, jitter) << " fill " << fill;
       }
+}
+
+// The velocity gradient of the Smagorinsky eddy viscosity (Eq. (5)): the corrected tensor is
+// exact for a linear vector field at every particle, cut supports included, and |S| of a simple
+// shear v = (gamma y, 0, 0) is gamma.
+TEST(Operators, VectorGradientExactForLinearFieldAndStrainRateOfShear) {
+  for (int dim : {2, 3})
+    for (double jitter : {0.0, 0.1})
+      for (double fill : {1.0, 0.5}) {
+        const Cloud cloud(dim, dim == 3 ? 12 : 24, jitter, 4242u, fill);
+        const auto nb = cloud.neighbourhood();
+        // v_a = c_a + A_ab x_b with a full (non-symmetric) A in the first dim axes.
+        const double A[3][3] = {{0.7, -1.3, 0.4}, {2.1, 0.2, -0.9}, {-0.5, 1.1, 0.3}};
+        auto value = [&](std::size_t j) {
+          const Vec3 &x = cloud.particles.position[j];
+          Vec3 v(0.3, -0.2, 0.1);
+          for (int a = 0; a < dim; ++a)
+            for (int b = 0; b < dim; ++b) v[a] += A[a][b] * x[b];
+          return v;
+        };
+        double worst = 0.0;
+        for (std::size_t i = 0; i < cloud.particles.size(); ++i) {
+          const auto G = isph::vector_gradient(nb, i, uniform_density, value, 1e-3);
+          for (int a = 0; a < dim; ++a)
+            for (int b = 0; b < dim; ++b) worst = std::max(worst, std::abs(G[a][b] - A[a][b]));
+        }
+        // As the scalar corrected gradient: round-off times the condition of B (|A| ~ 1).
+        EXPECT_LT(worst, 10 * roundoff) << label(dim, jitter) << " fill " << fill;
+      }
+  const double gamma = 3.7;
+  std::array<Vec3, 3> shear{};
+  shear[0].y = gamma; // d v_x / d y
+  EXPECT_NEAR(isph::strain_rate_magnitude(shear), gamma, 1e-14 * gamma);
+  // A rigid rotation has no strain: no eddy viscosity.
+  std::array<Vec3, 3> rotation{};
+  rotation[0].y = gamma;
+  rotation[1].x = -gamma;
+  EXPECT_NEAR(isph::strain_rate_magnitude(rotation), 0.0, 1e-14 * gamma);
 }
 
 TEST(Operators, GradientCorrectedRefusesTooFewNeighbours) {
