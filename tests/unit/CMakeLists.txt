@@ -9,10 +9,14 @@ if(ISPH_TEST_SOURCES)
   gtest_discover_tests(isph_unit_tests DISCOVERY_TIMEOUT 60)
 endif()
 
+# main() of the test executables run under mpirun.
+add_library(mpi_gtest_main STATIC support/mpi_gtest_main.cpp)
+target_link_libraries(mpi_gtest_main PUBLIC GTest::gtest MPI::MPI_CXX PRIVATE isphdem_warnings)
+
 # Coupling tests run a LIGGGHTS instance inside the test; each is registered at 1 and 2 ranks.
 file(GLOB COUPLING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/coupling/*.cpp)
 add_executable(coupling_unit_tests ${COUPLING_TEST_SOURCES})
-target_link_libraries(coupling_unit_tests PRIVATE coupling GTest::gtest isphdem_warnings)
+target_link_libraries(coupling_unit_tests PRIVATE coupling mpi_gtest_main isphdem_warnings)
 foreach(np 1 2)
   add_test(NAME coupling_np${np}
            COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe
@@ -20,4 +24,18 @@ foreach(np 1 2)
   set_tests_properties(coupling_np${np} PROPERTIES
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1"
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} TIMEOUT 300)
+endforeach()
+
+# MPI tests of isph (decomposition, halo, migration, distributed PPE): one executable, written to
+# work at any rank count, registered at 1, 2 and 4 ranks (oversubscribed on small machines).
+file(GLOB ISPH_MPI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/isph_mpi/*.cpp)
+add_executable(isph_mpi_tests ${ISPH_MPI_TEST_SOURCES})
+target_link_libraries(isph_mpi_tests PRIVATE isph mpi_gtest_main isphdem_warnings)
+foreach(np 1 2 4)
+  add_test(NAME isph_mpi_np${np}
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe
+                   $<TARGET_FILE:isph_mpi_tests>)
+  set_tests_properties(isph_mpi_np${np} PROPERTIES
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1"
+    TIMEOUT 120)
 endforeach()
