@@ -3,7 +3,8 @@
 // The PPE matrix is assembled by the fluid solver as a symmetric positive definite system
 // A p = b in compressed-row form (the negative of the Laplacian of Eq. (27), Dirichlet rows of
 // free-surface particles removed). Backends: Eigen's preconditioned CG (serial), and hypre
-// BoomerAMG-PCG (serial and MPI, in the MPI work). Every solve is warm-started from x.
+// BoomerAMG-PCG; the system distributed over MPI ranks (global rows) goes through
+// isph/distributed_solver.h instead. Every solve is warm-started from x.
 #pragma once
 
 #include <memory>
