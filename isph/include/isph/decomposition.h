@@ -145,6 +145,12 @@ public:
   // read for the owned particles only.
   RowNumbering number_rows(const std::vector<std::uint8_t> &unknown) const;
 
+  // Collective error: throws std::runtime_error on every rank if `failed` on any, with the
+  // message of the lowest failing rank (one reduction when none failed). For the physics'
+  // rank-local checks (a non-finite value, a particle out of the domain), so that no rank is
+  // left waiting in the next exchange.
+  void throw_if_any(bool failed, const std::string &message) const { agree(failed, message); }
+
   // Reductions over the ranks, for diagnostics and time-step limits.
   double sum(double value) const;
   double max(double value) const;

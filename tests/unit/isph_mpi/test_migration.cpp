@@ -122,4 +122,18 @@ TEST(Migration, NonFinitePositionIsRefusedOnAllRanks) {
   EXPECT_THROW(d.migrate(p), std::runtime_error);
 }
 
+TEST(Migration, RankLocalFailureIsThrownOnAllRanksWithItsMessage) {
+  Box box;
+  box.hi = Vec3(1, 1, 1);
+  const Decomposition d = Decomposition::regular_grid(MPI_COMM_WORLD, box);
+  const int last = world_size() - 1;
+  EXPECT_NO_THROW(d.throw_if_any(false, "unused"));
+  try {
+    d.throw_if_any(world_rank() == last, "isph: trouble on rank " + std::to_string(world_rank()));
+    FAIL() << "no exception";
+  } catch (const std::runtime_error &e) {
+    EXPECT_EQ(std::string(e.what()), "isph: trouble on rank " + std::to_string(last));
+  }
+}
+
 } // namespace
