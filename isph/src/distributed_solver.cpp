@@ -10,6 +10,23 @@
 
 namespace isph {
 
+// The size checks of both backends (declared again in pressure_solver_hypre.cpp).
+void check_sizes(const DistributedCsrMatrix &A, const std::vector<double> &b,
+                 const std::vector<double> &x, const char *backend) {
+  const auto rows = static_cast<std::size_t>(std::max(A.rows, 0));
+  std::string problem;
+  if (A.rows < 0 || A.row_start.size() != rows + 1)
+    problem = "row_start has " + std::to_string(A.row_start.size()) + " entries for " +
+              std::to_string(A.rows) + " rows";
+  else if (A.column.size() != A.value.size() ||
+           A.value.size() != static_cast<std::size_t>(A.row_start[rows]))
+    problem = "columns, values and row_start disagree on the number of entries";
+  else if (b.size() != rows || x.size() != rows)
+    problem = "b and x must hold the " + std::to_string(rows) + " rows of this rank";
+  if (!problem.empty())
+    throw std::invalid_argument(std::string("isph PPE (") + backend + "): " + problem);
+}
+
 namespace {
 
 class DistributedJacobiCg final : public DistributedPressureSolver {
@@ -20,6 +37,7 @@ public:
   SolveReport solve(const DistributedCsrMatrix &A, const std::vector<double> &b,
                     std::vector<double> &x, const SolverControl &control) override {
     SolveReport report;
+    check_sizes(A, b, x, "isph-cg");
     if (A.global_rows == 0) { report.converged = true; return report; }
     setup(A);
     const int n = A.rows;

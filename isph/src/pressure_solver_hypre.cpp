@@ -16,6 +16,9 @@
 
 namespace isph {
 
+void check_sizes(const DistributedCsrMatrix &A, const std::vector<double> &b,
+                 const std::vector<double> &x, const char *backend); // distributed_solver.cpp
+
 namespace {
 
 void check(HYPRE_Int code, const char *what) {
@@ -141,6 +144,7 @@ public:
 
   SolveReport solve(const DistributedCsrMatrix &A, const std::vector<double> &b,
                     std::vector<double> &x, const SolverControl &control) override {
+    check_sizes(A, b, x, "hypre");
     if (A.global_rows == 0) return SolveReport{0, 0.0, true};
     // hypre here numbers rows with a 32-bit HYPRE_BigInt: refuse what does not fit (the same
     // verdict on every rank, since global_rows is the same everywhere).

@@ -32,7 +32,8 @@ public:
   virtual std::string name() const = 0;
   // Collective over the solver's communicator: solves A x = b, b and x holding this rank's rows,
   // starting from the x given. The report (iterations, residual |b - A x| / |b| of the whole
-  // system) is the same on every rank.
+  // system) is the same on every rank. An inconsistent row block (row_start not rows + 1 long,
+  // b or x not `rows` long) is a caller's bug: std::invalid_argument on the rank that has it.
   virtual SolveReport solve(const DistributedCsrMatrix &A, const std::vector<double> &b,
                             std::vector<double> &x, const SolverControl &control) = 0;
 };
