@@ -196,16 +196,11 @@ void check_rows(const Decomposition &d, const Particles &p) {
   EXPECT_EQ(sum_over_ranks(bad), 0);
 }
 
-void check_scene(unsigned seed, bool uneven) {
-  Random u(seed);
-  const Box box = random_box(u, seed % 8);
-  Decomposition d = uneven ? uneven_grid(box, u) : Decomposition::regular_grid(MPI_COMM_WORLD, box);
-  const double cutoff = smallest_width(d) * u(0.2, 1.0);
-  Particles p = owned_particles(d, u, 500, 0.5 * cutoff);
+// All checks on one decomposition, particles and cutoff. Returns how many ghosts on this rank
+// are a second or third image of a particle already among its ghosts.
+long long check_halo(Decomposition &d, Particles &p, double cutoff) {
   const std::size_t n_owned = p.size();
   const auto all = gather_owned(p, n_owned);
-  SCOPED_TRACE("seed " + std::to_string(seed) + (uneven ? " uneven" : " even") + " grid, cutoff " +
-               std::to_string(cutoff));
 
   // Owned sets partition the ids.
   EXPECT_EQ(static_cast<long long>(all.size()), sum_over_ranks(static_cast<long long>(n_owned)));
@@ -216,6 +211,11 @@ void check_scene(unsigned seed, bool uneven) {
   d.build_ghosts(p, cutoff);
   EXPECT_EQ(d.n_owned(), n_owned);
   EXPECT_EQ(p.size(), d.n_owned() + d.n_ghosts());
+  std::vector<std::int64_t> ghost_ids(p.id.begin() + static_cast<std::ptrdiff_t>(n_owned),
+                                      p.id.end());
+  std::sort(ghost_ids.begin(), ghost_ids.end());
+  long long repeated = 0;
+  for (std::size_t k = 1; k < ghost_ids.size(); ++k) repeated += ghost_ids[k] == ghost_ids[k - 1];
   check_ghost_set(d, p, all);
   check_forward(d, p);
   check_reverse(d, p);
@@ -225,6 +225,18 @@ void check_scene(unsigned seed, bool uneven) {
   d.migrate(p);
   EXPECT_FALSE(d.has_ghosts());
   EXPECT_EQ(sum_over_ranks(static_cast<long long>(p.size())), static_cast<long long>(all.size()));
+  return repeated;
+}
+
+void check_scene(unsigned seed, bool uneven) {
+  Random u(seed);
+  const Box box = random_box(u, seed % 8);
+  Decomposition d = uneven ? uneven_grid(box, u) : Decomposition::regular_grid(MPI_COMM_WORLD, box);
+  const double cutoff = smallest_width(d) * u(0.2, 1.0);
+  Particles p = owned_particles(d, u, 500, 0.5 * cutoff);
+  SCOPED_TRACE("seed " + std::to_string(seed) + (uneven ? " uneven" : " even") + " grid, cutoff " +
+               std::to_string(cutoff));
+  check_halo(d, p, cutoff);
 }
 
 TEST(Halo, GhostSetsEqualBruteForceOnEvenGrids) {
@@ -257,6 +269,25 @@ TEST(Halo, GridNotMatchingTheRanksIsRefusedOnAllRanks) {
     FAIL() << "no exception";
   } catch (const std::invalid_argument &e) {
     EXPECT_NE(std::string(e.what()).find("does not match"), std::string::npos) << e.what();
+  }
+}
+
+// A rank that is its own neighbour, or has the same rank on both sides (one or two ranks along
+// a periodic axis), holds a particle as two images when the cutoff exceeds half a period of
+// sub-boxes: the case is exercised here, and the brute force still agrees.
+TEST(Halo, OneParticleAsTwoImagesWhereARankNeighboursItselfOrOneRankTwice) {
+  Box box;
+  box.hi = Vec3(4.0, 1.5, 1.0); // x longest: the most ranks along x
+  box.periodic = {true, false, false};
+  Decomposition d = Decomposition::regular_grid(MPI_COMM_WORLD, box);
+  Random u(77);
+  const double cutoff = 0.9 * (d.sub_hi().x - d.sub_lo().x);
+  Particles p = owned_particles(d, u, 400, 0.0);
+  const long long repeated = sum_over_ranks(check_halo(d, p, cutoff));
+  if (d.grid()[0] <= 2) {
+    EXPECT_GT(repeated, 0);
+  } else {
+    EXPECT_EQ(repeated, 0); // different ranks on the two sides: one image each
   }
 }
 
