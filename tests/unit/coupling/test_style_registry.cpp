@@ -2,6 +2,8 @@
 // script, at whatever rank count the test runs with (ctest registers it at 1 and 2 ranks).
 #include "style_registry.h"
 
+#include "liggghts_instance.h"
+
 #include "atom.h"
 #include "comm.h"
 #include "fix.h"
@@ -19,6 +21,9 @@
 
 namespace {
 
+using isphdem_test::quiet_instance;
+using isphdem_test::run_lines;
+
 // A fix style that exists only in this test: counts its end_of_step calls on each rank.
 class FixTestCounter : public LAMMPS_NS::Fix {
 public:
@@ -30,17 +35,6 @@ public:
 
 LAMMPS_NS::Fix *create_counter(LAMMPS_NS::LAMMPS *lmp, int narg, char **arg) {
   return new FixTestCounter(lmp, narg, arg);
-}
-
-LAMMPS_NS::LAMMPS *quiet_instance() {
-  std::vector<std::string> args = {"isphdem_test", "-log", "none", "-screen", "none"};
-  std::vector<char *> argv;
-  for (auto &a : args) argv.push_back(a.data());
-  return new LAMMPS_NS::LAMMPS(static_cast<int>(argv.size()), argv.data(), MPI_COMM_WORLD);
-}
-
-void run_lines(LAMMPS_NS::LAMMPS *lmp, const std::vector<std::string> &lines) {
-  for (auto line : lines) lmp->input->one(line.c_str());
 }
 
 TEST(StyleRegistry, RegisteredStyleRunsFromScript) {
