@@ -281,6 +281,11 @@ void Decomposition::build_ghosts(Particles &particles, double cutoff) {
                 std::to_string(own_hi_[a] - own_lo_[a]) + " of rank " + std::to_string(rank_) +
                 "'s sub-box along " + axis_name[a] + "; use fewer ranks along that axis";
   }
+  for (std::size_t i = 0; i < particles.size() && problem.empty(); ++i)
+    if (!owns(particles.position[i]))
+      problem = "rank " + std::to_string(rank_) + " holds particle id " +
+                std::to_string(particles.id[i]) + " at " + vec_text(particles.position[i]) +
+                " outside its sub-box: migrate() before build_ghosts()";
   agree(!problem.empty(), "isph decomposition: " + problem, true);
 
   cutoff_ = cutoff;

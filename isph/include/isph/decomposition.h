@@ -112,8 +112,9 @@ public:
 
   // Appends the ghost layer within `cutoff` of the sub-box (see the top of this file) to the
   // particles, which must all be owned (call after migrate()); replaces an existing layer.
-  // Throws on all ranks when the cutoff exceeds a sub-box's width along an axis that has
-  // neighbours (ghosts come from face neighbours only).
+  // Throws std::invalid_argument on all ranks when the cutoff exceeds a sub-box's width along
+  // an axis that has neighbours (ghosts come from face neighbours only), or when a particle is
+  // not this rank's.
   void build_ghosts(Particles &particles, double cutoff);
   // Removes the ghost layer (particles back to the owned ones).
   void drop_ghosts(Particles &particles);

@@ -259,6 +259,22 @@ TEST(Halo, CutoffWiderThanASubBoxIsRefusedOnAllRanks) {
   EXPECT_NO_THROW(d.build_ghosts(p, 0.99 * smallest_width(d)));
 }
 
+TEST(Halo, GhostsOfParticlesNotMigratedAreRefusedOnAllRanks) {
+  Box box;
+  box.hi = Vec3(1, 1, 1);
+  box.periodic = {true, false, false};
+  Decomposition d = Decomposition::regular_grid(MPI_COMM_WORLD, box);
+  Particles p;
+  if (world_rank() == 0) p.add(1, isph::Kind::fluid, Vec3(1.5, 0.5, 0.5), 1.0); // x beyond hi
+  try {
+    d.build_ghosts(p, 0.1);
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument &e) {
+    EXPECT_NE(std::string(e.what()).find("migrate() before build_ghosts()"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Halo, GridNotMatchingTheRanksIsRefusedOnAllRanks) {
   Box box;
   box.hi = Vec3(1, 1, 1);
