@@ -6,6 +6,8 @@
 // are applied by the receiver, which knows them from its own place in the grid.
 #include "isph/decomposition.h"
 
+#include "isph/neighbours.h"
+
 #include <algorithm>
 #include <climits>
 #include <cmath>
@@ -403,6 +405,97 @@ RowNumbering Decomposition::number_rows(const std::vector<std::uint8_t> &unknown
     if (unknown[i]) rows.row[i] = next++;
   if (halo_built_) update_ghosts(rows.row);
   return rows;
+}
+
+ComponentLabels Decomposition::connected_components(const std::vector<std::int64_t> &key,
+                                                    const std::vector<std::uint8_t> &flag,
+                                                    const NeighbourList &edges) const {
+  const std::size_t n = n_owned_ + n_ghosts_;
+  if (key.size() != n || flag.size() < n_owned_ || edges.size() < n_owned_)
+    throw std::logic_error("isph decomposition: connected_components() needs a key per owned "
+                           "and ghost particle, a flag and a list per owned particle");
+  // Local union-find over the owned nodes' edges (to owned or ghost nodes); the root is the
+  // member of lowest index, fixed across rounds.
+  std::vector<std::uint32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0u);
+  const auto root = [&parent](std::uint32_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  const auto join = [&root, &parent](std::uint32_t i, std::uint32_t j) {
+    const auto a = root(i), b = root(j);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  };
+  for (std::size_t i = 0; i < n_owned_; ++i) {
+    if (key[i] < 0) continue;
+    for (auto k = edges.begin(i); k < edges.end(i); ++k)
+      if (key[edges[k]] >= 0) join(static_cast<std::uint32_t>(i), edges[k]);
+  }
+  // A particle held here twice (owned and a periodic image, or two images) is one node.
+  std::vector<std::uint32_t> by_key;
+  for (std::size_t i = 0; i < n; ++i)
+    if (key[i] >= 0) by_key.push_back(static_cast<std::uint32_t>(i));
+  std::sort(by_key.begin(), by_key.end(),
+            [&key](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
+  for (std::size_t k = 1; k < by_key.size(); ++k)
+    if (key[by_key[k]] == key[by_key[k - 1]]) join(by_key[k], by_key[k - 1]);
+  ComponentLabels c;
+  c.label = key;
+  c.flagged.assign(n, 0);
+  for (std::size_t i = 0; i < n_owned_; ++i) c.flagged[i] = key[i] >= 0 && flag[i];
+  if (halo_built_) update_ghosts(c.flagged);
+  std::vector<std::int64_t> lowest(n);
+  std::vector<std::uint8_t> any(n);
+  for (;;) {
+    // The local component's smallest label and OR of flags, over owned and ghost members...
+    std::fill(lowest.begin(), lowest.end(), std::numeric_limits<std::int64_t>::max());
+    std::fill(any.begin(), any.end(), 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (key[i] < 0) continue;
+      const auto r = root(static_cast<std::uint32_t>(i));
+      lowest[r] = std::min(lowest[r], c.label[i]);
+      any[r] = any[r] | c.flagged[i];
+    }
+    // ... handed to the owned members; then the owners' values to their ghosts.
+    long long changed = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (key[i] < 0) continue;
+      const auto r = root(static_cast<std::uint32_t>(i));
+      if (i < n_owned_) changed += c.label[i] != lowest[r] || c.flagged[i] != any[r];
+      c.label[i] = lowest[r];
+      c.flagged[i] = any[r];
+    }
+    ++c.rounds;
+    if (halo_built_) update_ghosts(c.label, c.flagged);
+    if (sum(changed) == 0) break;
+  }
+  return c;
+}
+
+std::vector<std::int64_t> Decomposition::union_over_ranks(std::vector<std::int64_t> values) const {
+  std::sort(values.begin(), values.end());
+  values.erase(std::unique(values.begin(), values.end()), values.end());
+  int count = static_cast<int>(values.size());
+  std::vector<int> counts(size_), offsets(size_ + 1, 0);
+  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, comm_);
+  for (int r = 0; r < size_; ++r) offsets[r + 1] = offsets[r] + counts[r];
+  std::vector<long long> mine(values.begin(), values.end()), all(offsets[size_]);
+  MPI_Allgatherv(mine.data(), count, MPI_LONG_LONG, all.data(), counts.data(), offsets.data(),
+                 MPI_LONG_LONG, comm_);
+  std::vector<std::int64_t> result(all.begin(), all.end());
+  std::sort(result.begin(), result.end());
+  result.erase(std::unique(result.begin(), result.end()), result.end());
+  return result;
+}
+
+void Decomposition::sum(std::vector<double> &values) const {
+  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE,
+                MPI_SUM, comm_);
+}
+
+void Decomposition::min(std::vector<double> &values) const {
+  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE,
+                MPI_MIN, comm_);
 }
 
 double Decomposition::sum(double value) const {

@@ -56,6 +56,17 @@ struct FieldBytes {
 };
 } // namespace detail
 
+class NeighbourList;
+
+// Connected components of a graph over particles that spans ranks (connected_components()).
+struct ComponentLabels {
+  // Per particle, owned and ghosts: the smallest key of its component, -1 for non-members.
+  std::vector<std::int64_t> label;
+  // Per particle: 1 if any member of its component is flagged.
+  std::vector<std::uint8_t> flagged;
+  int rounds = 0; // exchanges until no label changed (the same on every rank)
+};
+
 // Ranks of the face neighbours: [axis][0] below (lower coordinate), [axis][1] above.
 using FaceNeighbours = std::array<std::array<int, 2>, 3>;
 
@@ -145,6 +156,23 @@ public:
   // rank by rank (exclusive scan of the counts); ghosts learn their owners' rows. `unknown` is
   // read for the owned particles only.
   RowNumbering number_rows(const std::vector<std::uint8_t> &unknown) const;
+
+  // Connected components of the graph whose nodes are the particles with key >= 0 (keys unique
+  // over all ranks, e.g. PPE rows; ghosts carry their owner's) and whose edges are the node
+  // pairs of the owned particles' lists (lists built over owned + ghosts, cutoff within the
+  // ghost layer's). Each component gets the smallest key of its members as label, and the OR
+  // of the members' `flag` (read for owned particles): for the PPE, nodes are the unknowns and
+  // flag = "has a Dirichlet neighbour", so components not flagged are the floating groups.
+  // Local union-find, then exchanges of the labels with the ghosts until none changes: as many
+  // rounds as a component crosses sub-boxes, plus one.
+  ComponentLabels connected_components(const std::vector<std::int64_t> &key,
+                                       const std::vector<std::uint8_t> &flag,
+                                       const NeighbourList &edges) const;
+  // The sorted union of the values given on every rank (e.g. the labels of floating groups).
+  std::vector<std::int64_t> union_over_ranks(std::vector<std::int64_t> values) const;
+  // Element-wise sums and minima over the ranks, in place (vectors of equal length on all).
+  void sum(std::vector<double> &values) const;
+  void min(std::vector<double> &values) const;
 
   // Collective error: throws std::runtime_error on every rank if `failed` on any, with the
   // message of the lowest failing rank (one reduction when none failed). For the physics'
