@@ -13,11 +13,11 @@ endif()
 add_library(mpi_gtest_main STATIC support/mpi_gtest_main.cpp)
 target_link_libraries(mpi_gtest_main PUBLIC GTest::gtest MPI::MPI_CXX PRIVATE isphdem_warnings)
 
-# Coupling tests run a LIGGGHTS instance inside the test; each is registered at 1 and 2 ranks.
+# Coupling tests run a LIGGGHTS instance inside the test; each is registered at 1, 2 and 4 ranks.
 file(GLOB COUPLING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/coupling/*.cpp)
 add_executable(coupling_unit_tests ${COUPLING_TEST_SOURCES})
 target_link_libraries(coupling_unit_tests PRIVATE coupling mpi_gtest_main isphdem_warnings)
-foreach(np 1 2)
+foreach(np 1 2 4)
   add_test(NAME coupling_np${np}
            COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe
                    $<TARGET_FILE:coupling_unit_tests>)

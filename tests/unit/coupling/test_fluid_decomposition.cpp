@@ -1,7 +1,7 @@
 // The fluid's decomposition taken from LIGGGHTS (fluid_decomposition.h): the same sub-boxes,
 // grid and neighbours as LIGGGHTS's Domain and Comm, the same owner for every point of the box,
 // and ghosts built over it; a fluid box that is not LIGGGHTS's is refused on all ranks. Runs at
-// whatever rank count ctest gives it (1 and 2).
+// whatever rank count ctest gives it (1, 2 and 4).
 #include "fluid_decomposition.h"
 #include "liggghts_instance.h"
 

@@ -1,5 +1,5 @@
 // The style registry: a style inserted into LIGGGHTS's private fix table is usable from an input
-// script, at whatever rank count the test runs with (ctest registers it at 1 and 2 ranks).
+// script, at whatever rank count the test runs with (ctest registers it at 1, 2 and 4 ranks).
 #include "style_registry.h"
 
 #include "liggghts_instance.h"
