@@ -635,6 +635,35 @@ void FluidSolver::detect_free_surface() {
     }
     particles_.free_surface[i] = surface || count < fewest;
   }
+  // Interior water in a cluster of fewer than half a kernel's worth of particles (a lone particle
+  // skating along a wall into a corner or up a wall, where the wall fills its support; a few
+  // particles at the tip of a front entering a porous zone) would be PPE rows coupled to each
+  // other and to p = 0 neighbours only: their pressure is then their source alone, tens of
+  // rho g H for one step, and they are thrown off (the Lobovsky impact: a particle skating up
+  // the wall shot across the tank at 8 m/s; the Liu dam break). Such clusters are surface too.
+  const std::size_t smallest = std::max<std::size_t>(3, static_cast<std::size_t>(lattice_neighbours_ / 2));
+  auto &surface = particles_.free_surface;
+  const auto interior = [&](std::size_t i) { return particles_.kind[i] == Kind::fluid && !surface[i]; };
+  std::vector<std::uint32_t> parent(n);
+  for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
+  const auto root = [&parent](std::uint32_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!interior(i)) continue;
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      if (!interior(j) || (variable && norm(nb.r_ij(i, j)) >= 2.0 * nb.h(i, j))) continue;
+      const auto a = root(static_cast<std::uint32_t>(i)), b = root(j);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  }
+  std::vector<std::uint32_t> members(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (interior(i)) ++members[root(static_cast<std::uint32_t>(i))];
+  for (std::size_t i = 0; i < n; ++i)
+    if (interior(i) && members[root(static_cast<std::uint32_t>(i))] < smallest) surface[i] = 1;
 }
 
 // Predictor, Eq. (23), with the resistance Eq. (6) taken point-implicitly: with

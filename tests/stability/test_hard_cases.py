@@ -1,0 +1,100 @@
+"""Hard cases stay numerically stable (issue 9): each run must finish with every field finite,
+no water particle out of the domain or through a wall, the water volume within 1 % (the issue's
+bound) and speeds and pressures below stated physical bounds. The default suite runs each at a
+coarse spacing; --full at the finest the suite affords. Other hard cases live beside: the splash
+(test_splash.py), the 20 000-step still tank (test_still_tank_long.py), fine sand at a dt = 8.4
+(tests/validation/test_fine_sand.py); the caisson (a heavy box) dropped onto a bed in water is
+the open strict xfail of tests/validation/test_floating_box.py."""
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_script
+
+sys.path.insert(0, str(ROOT / "scripts"))
+import isph_output  # noqa: E402
+from thermo import read_thermo  # noqa: E402
+
+
+def check_fluid(workdir, lo, hi, log="log.run", out="out"):
+    """Finished, finite, inside [lo, hi] on the bounded axes, volume within 1 %; returns the
+    thermo and the last output."""
+    text = (workdir / log).read_text(errors="replace")
+    assert "Loop time" in text and "ERROR" not in text
+    thermo = read_thermo(workdir / log)
+    last = isph_output.read_step(isph_output.list_steps(workdir / out)[-1][2])
+    fluid = last["kind"] == 0
+    for name in ("position", "velocity", "pressure"):
+        assert np.isfinite(last[name][fluid]).all(), name
+    x = last["position"][fluid]
+    for axis, (a, b) in enumerate(zip(lo, hi)):
+        if a is not None:
+            assert (x[:, axis] >= a).all(), f"water below {a} on axis {axis}"
+        if b is not None:
+            assert (x[:, axis] <= b).all(), f"water beyond {b} on axis {axis}"
+    volume = thermo["water[2]"]
+    drift = float(np.abs(volume / volume[0] - 1).max())
+    assert drift < 0.01, f"volume drift {drift:.4f}"
+    return thermo, last, drift
+
+
+@pytest.mark.parametrize("res", [30, pytest.param(60, marks=pytest.mark.full)])
+def test_violent_impact_past_the_second_impact(isphdem, tmp_path, res):
+    """Dam break against a wall (Lobovsky geometry, H = 0.3 m) to t sqrt(g/H) = 8: the first
+    impact (t* ~ 2.4), the run-up jet falling back into the tank (the second impact, t* ~ 5-6)
+    and the wave reflected to the far wall. The tank is given an open top at 1.5 m so the run-up
+    stays inside the domain."""
+    H, g, rho = 0.3, 9.81, 997.0
+    run_script(isphdem, ROOT / "cases" / "lobovsky" / "in.lobovsky", tmp_path,
+               variables={"res": res, "t_star": 8, "Ht": 1.5, "out": "out"})
+    thermo, _, drift = check_fluid(tmp_path, (0.0, 0.0), (1.61, None))
+    speed = float(thermo["water[4]"].max())
+    sensor = float(np.abs(thermo["ps"]).max())
+    print(f"violent impact H/r0 = {res}: volume drift {100 * drift:.3f} %, max speed {speed:.2f} m/s "
+          f"({speed / math.sqrt(2 * g * H):.2f} sqrt(2gH)), max |p| at sensor 2 {sensor:.2f} rho g H")
+    # The fastest water is the jet along the floor, ~2 sqrt(gH) ~ 1.4 sqrt(2gH); twice the
+    # free-fall speed from the column top, 2 sqrt(2gH), would mean energy from nowhere.
+    assert speed < 2 * math.sqrt(2 * g * H)
+    # The measured peaks at this sensor are 1.8-2.0 rho g H; ten times that would mean a
+    # broken PPE rather than an impact.
+    assert sensor < 20
+
+
+@pytest.mark.parametrize("r0, t_end", [(1.0, 0.8), pytest.param(0.5, 0.8, marks=pytest.mark.full)])
+def test_porosity_jump_with_fast_inflow(isphdem, tmp_path, r0, t_end):
+    """The Liu dam break with the dam at porosity 0.3: the collapsing column (~1.5 m/s) runs into
+    a zone whose porosity jumps from 1 to 0.3 at its face (smoothed only by the kernel, Eq. (32));
+    the water swells to its apparent volume, 3.3 times its own, as it enters."""
+    run_script(isphdem, ROOT / "cases" / "dambreak_porous" / "in.dambreak_porous", tmp_path,
+               variables={"r0": r0, "dt": 2.5e-4, "eps": 0.3, "beta": 1.75, "t_end": t_end, "out": "out"})
+    L = r0 * math.floor(89.2 / r0 + 0.5)
+    thermo, last, drift = check_fluid(tmp_path, (0.0, 0.0), (L, None))
+    speed = float(thermo["water[4]"].max())
+    print(f"porosity jump r0 = {r0}: volume drift {100 * drift:.3f} %, max intrinsic speed {speed:.1f} cm/s")
+    # Free fall from the 24 cm column, sqrt(2 g 24) = 217 cm/s, twice: the intrinsic speed in the
+    # dam is the Darcy speed over 0.3, and the front there stays below the open-water surge.
+    assert speed < 2 * math.sqrt(2 * 981 * 24)
+
+
+def test_bed_of_piped_spheres_driven_up(isphdem, tmp_path):
+    """A bed of 288 spheres all at rho_min = 1.1 g/cm3 (what terzaghi/density leaves of piped
+    spheres) under a hydraulic gradient of 0.3, 12 times the one that lifts it: it flies up the
+    periodic column at ~60 cm/s, hits the DEM ceiling 8 cm above and rests against it."""
+    i0, Lz, g = 0.3, 16.0, 981.0
+    run_script(isphdem, ROOT / "cases" / "fluidised_bed" / "in.fluidised_bed", tmp_path, variables={
+        "inputs": ROOT / "liggghts_inputs", "rho_s": 1.1, "i0": i0, "gap": 8.0, "every": 25,
+        "thermo_every": 250, "t_end": 0.5, "out": "out"})
+    thermo, _, drift = check_fluid(tmp_path, (None, None, None), (None, None, None))
+    log = (tmp_path / "log.run").read_text(errors="replace")
+    last_loop = [line for line in log.splitlines() if line.startswith("Loop time")][-1]
+    assert "with 288 atoms" in last_loop  # none lost by LIGGGHTS
+    speed, bed = float(thermo["water[4]"].max()), float(np.abs(thermo["vbed"]).max())
+    imbalance = float(np.abs(thermo["drag[8]"]).max())
+    print(f"piped bed: volume drift {100 * drift:.3f} %, max water speed {speed:.1f} cm/s, bed "
+          f"{bed:.1f} cm/s, momentum imbalance {imbalance:.1e}, bed top at {thermo['zbed'][-1]:.2f} cm")
+    # No water faster than a body accelerated by the whole drive g (1 + i0) over the column height.
+    assert speed < math.sqrt(2 * g * (1 + i0) * Lz)
+    assert thermo["zbed"][-1] > 10.0    # it did fly up (from 4 cm) ...
+    assert imbalance < 1e-10            # ... with the pairwise exchange still balanced
