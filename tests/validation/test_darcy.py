@@ -22,16 +22,23 @@ def analytic_velocity(g):
     return (-a + math.sqrt(a * a + 4 * b * g)) / (2 * b), a, b
 
 
-@pytest.mark.parametrize("target, dt", [(0.01, 0.01), (10.0, 0.002)])
-def test_darcy_velocity_matches_resistance_law(isphdem, tmp_path, target, dt):
+def darcy_velocity(out_dir, target):
+    """(mean Darcy velocity of the last output in out_dir, its analytic value, regime, that
+    output) of a run of the case set for the Darcy velocity `target`."""
     _, a, b = analytic_velocity(0.0)
     g = a * target + b * target * target  # the forcing the case applies for this target
     expected, _, _ = analytic_velocity(g)
-    run_script(isphdem, CASE, tmp_path, variables={"U": target, "dt": dt, "out": "out"})
-    last = isph_output.read_step(isph_output.list_steps(tmp_path / "out")[-1][2])
-    fluid = last["kind"] == 0
-    mean_darcy = float(last["velocity"][fluid, 0].mean())
+    last = isph_output.read_step(isph_output.list_steps(out_dir)[-1][2])
+    mean_darcy = float(last["velocity"][last["kind"] == 0, 0].mean())
     regime = "Darcy" if a * expected > b * expected ** 2 else "Forchheimer"
+    return mean_darcy, expected, regime, last
+
+
+@pytest.mark.parametrize("target, dt", [(0.01, 0.01), (10.0, 0.002)])
+def test_darcy_velocity_matches_resistance_law(isphdem, tmp_path, target, dt):
+    run_script(isphdem, CASE, tmp_path, variables={"U": target, "dt": dt, "out": "out"})
+    mean_darcy, expected, regime, last = darcy_velocity(tmp_path / "out", target)
+    fluid = last["kind"] == 0
     print(f"darcy {regime}: U = {mean_darcy:.5g} cm/s, analytic {expected:.5g}, "
           f"error {abs(mean_darcy / expected - 1):.2e}, porosity {last['porosity'][fluid].mean():.4f}")
     # 3 %: the issue's bound (the implicit resistance makes the steady state exact; what is

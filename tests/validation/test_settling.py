@@ -27,22 +27,31 @@ def drag_eq44(slip, eps):
     return RHO * eps * c * slip**2 * volume / (1 - eps)
 
 
-@pytest.mark.parametrize("exchange", ["pairwise", "paper"])
-def test_terminal_velocity(isphdem, tmp_path, exchange):
-    run_script(isphdem, CASE, tmp_path, variables={"exchange": exchange})
-    t = read_thermo(tmp_path / "log.run")
+def terminal_slip(log):
+    """Of the run's log: {slip, expected, error = slip / expected - 1, eps, speed, water,
+    ptp}: the mean slip of the sphere over t >= 0.3 s, the terminal slip of Eq. (44) at its mean
+    porosity eps_s, and the peak-to-peak of its speed over that window relative to the mean."""
+    t = read_thermo(log)
     late = t["Time"] >= 0.3  # ~7 relaxation times (m_s / (d f_d / dv) ~ 0.04 s) after release
     speed = -t["vs"][late]
     water = -t["seen[2]"][late]
-    # terminal: what is left of the transient is 10 x below the bound on the slip below
-    assert np.ptp(speed) < 0.005 * speed.mean()
-    slip = (speed - water).mean()
-    eps = t["seen[1]"][late].mean()
-    assert 0.8 <= eps < 1.0  # a lone sphere: the Wen-Yu branch
+    slip = float((speed - water).mean())
+    eps = float(t["seen[1]"][late].mean())
     buoyant_weight = (RHO_S - RHO) * G * math.pi / 6 * D**3
     expected = brentq(lambda v: drag_eq44(v, eps) - buoyant_weight, 1e-3, 1e3)
-    error = slip / expected - 1
-    print(f"settling ({exchange}): slip {slip:.2f} cm/s (sphere {speed.mean():.2f}, water seen "
-          f"{water.mean():.2f}), eps_s {eps:.4f}, Eq. (44) terminal {expected:.2f} cm/s, "
-          f"error {100 * error:+.2f} %")
-    assert abs(error) < 0.05  # the issue's bound
+    return {"slip": slip, "expected": expected, "error": slip / expected - 1, "eps": eps,
+            "speed": float(speed.mean()), "water": float(water.mean()),
+            "ptp": float(np.ptp(speed) / speed.mean())}
+
+
+@pytest.mark.parametrize("exchange", ["pairwise", "paper"])
+def test_terminal_velocity(isphdem, tmp_path, exchange):
+    run_script(isphdem, CASE, tmp_path, variables={"exchange": exchange})
+    r = terminal_slip(tmp_path / "log.run")
+    # terminal: what is left of the transient is 10 x below the bound on the slip below
+    assert r["ptp"] < 0.005
+    assert 0.8 <= r["eps"] < 1.0  # a lone sphere: the Wen-Yu branch
+    print(f"settling ({exchange}): slip {r['slip']:.2f} cm/s (sphere {r['speed']:.2f}, water "
+          f"seen {r['water']:.2f}), eps_s {r['eps']:.4f}, Eq. (44) terminal "
+          f"{r['expected']:.2f} cm/s, error {100 * r['error']:+.2f} %")
+    assert abs(r["error"]) < 0.05  # the issue's bound
