@@ -14,6 +14,9 @@ import plot as liu  # noqa: E402
 
 CASE = ROOT / "cases" / "dambreak_porous" / "in.dambreak_porous"
 R0, DT = 0.5, 2.5e-4
+# An open top at twice the tank's 58 cm: a rare droplet shot up a wall (up to ~3.4 m/s, README of
+# the case) falls back instead of leaving the domain, which stops the run.
+HT = 116.0
 CHECKED = ("0.4", "0.8", "1.2", "1.6")   # the times
 _runs = {}
 
@@ -24,7 +27,7 @@ def liu_run(isphdem_module, tmp_path_factory):
         if (beta, gamma) not in _runs:
             cwd = tmp_path_factory.mktemp(f"liu_{beta}_{gamma}")
             run_script(isphdem_module, CASE, cwd, timeout=3600, variables={
-                "r0": R0, "dt": DT, "beta": beta, "gamma": gamma, "out": "out"})
+                "r0": R0, "dt": DT, "beta": beta, "gamma": gamma, "Ht": HT, "out": "out"})
             s = liu.summarise(cwd, R0)
             h = s["history"][1:]
             print(f"liu beta {beta} gamma {gamma}: RMS (cm) " +
