@@ -1,6 +1,8 @@
 #include "fix_isph_fluid.h"
+#include "fluid_decomposition.h"
 
 #include "isph/checkpoint.h"
+#include "isph/distributed_solver.h"
 #include "isph/fluid_solver.h"
 #include "isph/output.h"
 #include "isph/probes.h"
@@ -146,22 +148,52 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
   if (!failure.empty()) error->all(FLERR, failure.c_str());
   build_fluid(settings);
   if (!restart_path_.empty()) read_checkpoint();
-  if (output_every_ > 0) {
-    // Until the fluid is decomposed over ranks (the MPI work), every rank holds the whole
-    // fluid; rank 0 writes it.
-    MPI_Comm comm_out;
-    MPI_Comm_split(world, comm->me == 0 ? 0 : MPI_UNDEFINED, 0, &comm_out);
-    if (comm->me == 0) {
-      std::string output_failure;
-      try {
-        output_ = std::make_unique<isph::OutputWriter>(output_path_, "fluid", comm_out);
-        if (solver_->restored()) output_->adopt_steps(solver_->steps()); // the series so far
-      } catch (const std::exception &e) {
-        output_failure = std::string("fix isph/fluid: output_path: ") + e.what();
-      }
-      if (!output_failure.empty()) fail_one(output_failure);
-    }
+}
+
+// The first setup, once the coupling fixes have joined: on several ranks the fluid is decomposed
+// over LIGGGHTS's sub-domains (isph/PARALLEL.md) unless the scene uses an effect that is not
+// decomposed yet; then every rank holds and computes the whole fluid (replicated, identical
+// results at any rank count), and the resolved settings say why.
+void FixIsphFluid::choose_parallel_mode() {
+  if (comm->nprocs == 1) return;
+  const auto &s = solver_->settings();
+  const auto names = isph::distributed_pressure_solver_names();
+  std::string &why = replicated_reason_;
+  if (!couplers_.empty()) why = "coupling not yet decomposed";
+  else if (!porous_zones_.empty()) why = "porous zones (keyword 'porous') not yet decomposed";
+  else if (!s.levels.empty()) why = "level control (keyword 'level') not yet decomposed";
+  else if (!sensors_.empty())
+    why = "sensors (keywords 'probe', 'piezometer', 'wave_gauge', 'outflow') not yet decomposed";
+  else if (checkpoint_every_ > 0 || !restart_path_.empty())
+    why = "checkpoints (keywords 'checkpoint', 'restart') not yet decomposed";
+  else if (std::find(names.begin(), names.end(), s.ppe_solver) == names.end())
+    why = "PPE solver '" + s.ppe_solver + "' is serial (decomposed runs take hypre-amg or isph-cg)";
+  if (!why.empty()) return;
+  std::string failure;
+  try {
+    solver_->decompose(fluid_decomposition(lmp, s.box));
+  } catch (const std::exception &e) {
+    failure = std::string("fix isph/fluid: ") + e.what();
   }
+  if (!failure.empty()) error->all(FLERR, failure.c_str());
+}
+
+// Decomposed: every rank writes its owned particles into the same files (parallel HDF5);
+// replicated: rank 0 writes the whole fluid.
+void FixIsphFluid::open_output() {
+  if (output_every_ == 0) return;
+  const bool decomposed = solver_->decomposed();
+  MPI_Comm comm_out = world;
+  if (!decomposed) MPI_Comm_split(world, comm->me == 0 ? 0 : MPI_UNDEFINED, 0, &comm_out);
+  if (!decomposed && comm->me != 0) return;
+  std::string output_failure;
+  try {
+    output_ = std::make_unique<isph::OutputWriter>(output_path_, "fluid", comm_out);
+    if (solver_->restored()) output_->adopt_steps(solver_->steps()); // the series so far
+  } catch (const std::exception &e) {
+    output_failure = std::string("fix isph/fluid: output_path: ") + e.what();
+  }
+  if (!output_failure.empty()) fail_one(output_failure);
 }
 
 FixIsphFluid::~FixIsphFluid() = default;
@@ -418,11 +450,7 @@ void FixIsphFluid::build_fluid(const isph::FluidSettings &s) {
 
 int FixIsphFluid::setmask() { return LAMMPS_NS::FixConst::END_OF_STEP | LAMMPS_NS::FixConst::POST_RUN; }
 
-void FixIsphFluid::init() {
-  if (comm->nprocs > 1 && comm->me == 0 && !reported_)
-    error->warning(FLERR, "fix isph/fluid: the fluid is not yet decomposed over MPI ranks; "
-                          "every rank computes the whole fluid");
-}
+void FixIsphFluid::init() {}
 
 void FixIsphFluid::add_coupler(FluidCoupler *coupler) {
   for (auto *c : couplers_)
@@ -445,6 +473,8 @@ void FixIsphFluid::setup(int) {
       failure = std::string("fix isph/fluid: coupling: ") + e.what();
     }
     if (!failure.empty()) error->all(FLERR, failure.c_str());
+    choose_parallel_mode();
+    open_output();
     report_settings();
     // A restarted fluid starts its next step from the state as read (porosity, density and
     // free surface of the step that wrote it); only the lists are rebuilt, for the thermo output.
@@ -460,8 +490,10 @@ void FixIsphFluid::setup(int) {
 void FixIsphFluid::report_settings() {
   const auto &s = solver_->settings();
   const auto &p = solver_->particles();
-  std::size_t fluid = 0, walls = 0;
-  for (auto k : p.kind) (k == isph::Kind::fluid ? fluid : walls)++;
+  long long counts[2] = {0, 0}; // fluid, walls (decomposed: over all ranks)
+  for (std::size_t i = 0; i < solver_->owned(); ++i) ++counts[p.kind[i] == isph::Kind::fluid ? 0 : 1];
+  if (solver_->decomposed()) MPI_Allreduce(MPI_IN_PLACE, counts, 2, MPI_LONG_LONG, MPI_SUM, world);
+  const long long fluid = counts[0], walls = counts[1];
   std::ostringstream out;
   out << "fix isph/fluid resolved settings:\n"
       << "  effects: free-surface water"
@@ -503,7 +535,13 @@ void FixIsphFluid::report_settings() {
               : "")
       << "\n"
       << "  PPE " << s.ppe_solver << ", tol " << s.ppe.tolerance << ", maxiter "
-      << s.ppe.max_iterations << "\n"
+      << s.ppe.max_iterations << "\n";
+  if (const isph::Decomposition *d = solver_->decomposition())
+    out << "  parallel: fluid decomposed over " << d->ranks() << " ranks (LIGGGHTS's sub-domains, "
+        << d->grid()[0] << " x " << d->grid()[1] << " x " << d->grid()[2] << "), ghosts within r_e\n";
+  else if (!replicated_reason_.empty())
+    out << "  parallel: fluid replicated on every rank: " << replicated_reason_ << "\n";
+  out
       << "  output: " << (output_every_ > 0 ? output_path_ + " every " + std::to_string(output_every_) + " fluid steps" : std::string("none")) << "\n"
       << "  checkpoints: " << (checkpoint_every_ > 0 ? checkpoint_path_ + " every " + std::to_string(checkpoint_every_) + " fluid steps" : std::string("none"))
       << (solver_->restored() ? "; restarted from " + restart_path_ + " at fluid step " + std::to_string(solver_->steps()) +
@@ -565,7 +603,7 @@ void FixIsphFluid::write_output() {
     }
   }
   try {
-    output_->write(p, p.size(), solver_->time(), solver_->steps(), scalars, vectors);
+    output_->write(p, solver_->owned(), solver_->time(), solver_->steps(), scalars, vectors);
   } catch (const std::exception &e) {
     failure = std::string("fix isph/fluid: output: ") + e.what();
   }
@@ -725,6 +763,16 @@ void FixIsphFluid::check_time_step() {
 
 void FixIsphFluid::end_of_step() {
   if (update->ntimestep % every_ != 0) return;
+  if (const isph::Decomposition *d = solver_->decomposition()) {
+    // The fluid's sub-boxes are LIGGGHTS's of the first run; rebuilding them is not done yet.
+    int moved = 0;
+    for (int a = 0; a < 3; ++a)
+      moved |= domain->sublo[a] != d->sub_lo()[a] || domain->subhi[a] != d->sub_hi()[a];
+    MPI_Allreduce(MPI_IN_PLACE, &moved, 1, MPI_INT, MPI_MAX, world);
+    if (moved)
+      error->all(FLERR, "fix isph/fluid: LIGGGHTS changed its sub-domains (balance, shrink-wrapped "
+                        "boundaries); the decomposed fluid keeps those of its first run");
+  }
   const auto t0 = std::chrono::steady_clock::now();
   std::string failure;
   try {

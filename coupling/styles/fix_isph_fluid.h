@@ -54,6 +54,8 @@ private:
   void parse(int narg, char **arg, isph::FluidSettings &settings);
   void build_fluid(const isph::FluidSettings &settings);
   void report_settings();
+  void choose_parallel_mode();
+  void open_output();
   void write_output();
   void check_time_step();
   void check_ppe();
@@ -98,6 +100,8 @@ private:
   };
   std::vector<PorousZone> porous_zones_;
   bool reported_ = false;
+  // nprocs > 1: why the fluid is replicated on every rank (empty: decomposed, or one rank).
+  std::string replicated_reason_;
   long dt_warnings_ = 0;
   long ppe_warnings_ = 0;
   bool ppe_failure_is_error_ = false;

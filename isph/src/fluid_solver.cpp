@@ -30,6 +30,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -169,7 +170,14 @@ std::size_t FluidSolver::site_total() const {
   return total;
 }
 
+// Scene building on a decomposed solver would add every particle on every rank.
+void FluidSolver::refuse_if_decomposed(const char *what) const {
+  if (decomposition_)
+    throw std::logic_error(std::string("isph: ") + what + " must come before decompose()");
+}
+
 std::size_t FluidSolver::fill(const std::function<bool(const Vec3 &)> &inside) {
+  refuse_if_decomposed("fill");
   const double mass = settings_.density * settings_.particle_volume();
   std::size_t added = 0;
   for_each_site([&](std::size_t, const Vec3 &r) {
@@ -181,6 +189,7 @@ std::size_t FluidSolver::fill(const std::function<bool(const Vec3 &)> &inside) {
 }
 
 std::size_t FluidSolver::build_walls() {
+  refuse_if_decomposed("build_walls");
   const auto &s = settings_;
   const int dims = s.dimension;
   const int layers = s.layers();
@@ -212,6 +221,7 @@ std::size_t FluidSolver::build_walls() {
 }
 
 std::size_t FluidSolver::add_solid(const std::function<bool(const Vec3 &)> &solid) {
+  refuse_if_decomposed("add_solid");
   std::size_t added = 0;
   // Fluid already inside the obstacle becomes wall; the obstacle's empty sites get wall particles.
   std::vector<std::uint8_t> occupied(site_total(), 0);
@@ -238,6 +248,7 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
     throw std::invalid_argument("isph: porous zone porosity must be in (0, 1)");
   if (!(d50 > 0.0)) throw std::invalid_argument("isph: porous zone d50 must be > 0");
   if (prepared_) throw std::logic_error("isph: porous zones must be added before the first step");
+  refuse_if_decomposed("add_porous_zone");
   if (!grains_.empty()) throw std::logic_error("isph: porous zones must be added before the grains");
   const double volume = (1.0 - porosity) * settings_.particle_volume();
   std::size_t added = 0;
@@ -252,6 +263,7 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
 }
 
 void FluidSolver::set_grains(SolidPhase grains, const GrainOptions &options) {
+  if (decomposition_) throw std::logic_error("isph: grains of a fluid decomposed over MPI ranks are not ported yet");
   const std::size_t n = grains.size();
   if (grains.volume.size() != n || grains.diameter.size() != n || grains.velocity.size() != n)
     throw std::invalid_argument("isph: grains: positions, volumes, diameters and velocities differ in count");
@@ -287,6 +299,7 @@ std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, st
     return b;
   }
   if (prepared_) throw std::logic_error("isph: moving walls must be added before the first step");
+  if (decomposition_) throw std::logic_error("isph: moving walls of a fluid decomposed over MPI ranks are not ported yet");
   // Water closer than r0/2 to a wall particle would sit inside the body: remove it.
   const double reach = 0.5 * settings_.spacing;
   PointBins bins;
@@ -524,10 +537,71 @@ void FluidSolver::build_neighbours() {
   double radius = settings_.support();
   if (variable_smoothing())
     for (double h : smoothing_) radius = std::max(radius, 2.0 * h);
-  neighbours_.build(particles_.position, settings_.box, radius, grid_lo_, grid_hi_, &active_);
+  if (!decomposition_) {
+    neighbours_.build(particles_.position, settings_.box, radius, grid_lo_, grid_hi_, &active_);
+    return;
+  }
+  // Over owned + ghosts: every axis bounded (the ghosts are the periodic images), the grid grown
+  // by the ghost layer on periodic axes. Ghost water is active too, so that an owned wall whose
+  // only water neighbours are ghosts gets its list; only the owned particles' lists are read.
+  Box bounded = settings_.box;
+  Vec3 lo = grid_lo_, hi = grid_hi_;
+  for (int a = 0; a < 3; ++a)
+    if (bounded.periodic[a]) {
+      bounded.periodic[a] = false;
+      if (a >= settings_.dimension) continue; // 2-d: z is one cell
+      lo[a] -= decomposition_->cutoff();
+      hi[a] += decomposition_->cutoff();
+    }
+  neighbours_.build(particles_.position, bounded, radius, lo, hi, &active_);
+}
+
+// Stage 0 of a step: decomposed runs send the particles that left this rank's region to their
+// new owners (positions wrapped) before the cell sort of the owned particles, and build the
+// ghost layer within the kernel support after it (every Particles field is current there).
+void FluidSolver::exchange_particles() {
+  if (decomposition_) decomposition_->migrate(particles_);
+  if (settings_.sort_every > 0 && steps_ % settings_.sort_every == 0) {
+    sort_by_cell();
+    locate_moving_walls();
+  }
+  if (decomposition_) decomposition_->build_ghosts(particles_, settings_.support());
+}
+
+void FluidSolver::decompose(Decomposition decomposition) {
+  // The conditions are the same on every rank (same scene, same settings): all throw together.
+  const auto refuse = [](bool bad, const std::string &what) {
+    if (bad) throw std::invalid_argument("isph: not decomposed over MPI ranks: " + what);
+  };
+  refuse(decomposition_ != nullptr, "the fluid is decomposed already");
+  refuse(prepared_ || steps_ > 0, "decompose() must come before the first step");
+  refuse(porous(), "porous zones (keyword 'porous')");
+  refuse(has_grains(), "grains (fix isph/porous)");
+  refuse(!wall_blocks_.empty(), "moving walls (fix isph/wall)");
+  refuse(!settings_.levels.empty(), "level control (keyword 'level')");
+  refuse(settings_.dimension == 2 && decomposition.grid()[2] != 1,
+         "a 2-d fluid split along z (the processor grid must be 1 along z)");
+  const auto names = distributed_pressure_solver_names();
+  if (std::find(names.begin(), names.end(), settings_.ppe_solver) == names.end()) {
+    std::string valid;
+    for (const auto &name : names) valid += (valid.empty() ? "" : ", ") + name;
+    refuse(true, "PPE solver '" + settings_.ppe_solver + "' (over ranks: " + valid + ")");
+  }
+  distributed_solver_ = make_distributed_pressure_solver(settings_.ppe_solver, decomposition.communicator());
+  // Each rank keeps the particles it owns.
+  std::vector<std::uint32_t> keep;
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    if (decomposition.owns(particles_.position[i])) keep.push_back(static_cast<std::uint32_t>(i));
+  particles_.reorder(keep);
+  particles_.resize(keep.size());
+  decomposition_ = std::make_unique<Decomposition>(std::move(decomposition));
 }
 
 void FluidSolver::update_neighbours_and_density() {
+  if (decomposition_) { // the ghost layer at the current positions
+    decomposition_->migrate(particles_);
+    decomposition_->build_ghosts(particles_, settings_.support());
+  }
   if (!prepared_) { prepare(); return; }
   build_neighbours();
   compute_porosity();
@@ -545,7 +619,7 @@ void FluidSolver::update_neighbours_and_density() {
 // still water over or around grains would not stay still. Eq. (31) compares it with eps rho_f.
 void FluidSolver::compute_density() {
   const Neighbourhood nb = neighbourhood();
-  const std::size_t n = particles_.size();
+  const std::size_t n = owned();
   const double inv_lattice = 1.0 / lattice_sum_;
   const double rho = settings_.density;
 #pragma omp parallel for schedule(static)
@@ -561,6 +635,7 @@ void FluidSolver::compute_density() {
     }
     particles_.apparent_density[i] = particles_.porosity[i] * rho * volume_sum * inv_lattice;
   }
+  if (decomposition_) decomposition_->update_ghosts(particles_.apparent_density); // V_j of the PPE
 }
 
 // The density that turns a particle's mass into its volume in the SPH sums, Eq. (35)-(36):
@@ -611,7 +686,7 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // water (mass rho r0^d against eps rho r0^d there) reaches the zone's apparent density with its
 // own mass and one neighbour, and would otherwise enter the PPE as a two-particle closed volume.
 void FluidSolver::detect_free_surface() {
-  const std::size_t n = particles_.size();
+  const std::size_t n = owned();
   const double ratio = settings_.free_surface_ratio;
   const std::uint32_t fewest = static_cast<std::uint32_t>(lattice_neighbours_ / 4);
   const bool variable = variable_smoothing();
@@ -635,6 +710,7 @@ void FluidSolver::detect_free_surface() {
     }
     particles_.free_surface[i] = surface || count < fewest;
   }
+  if (decomposition_) decomposition_->update_ghosts(particles_.free_surface);
 }
 
 // Predictor, Eq. (23), with the resistance Eq. (6) taken point-implicitly: with
@@ -648,9 +724,9 @@ void FluidSolver::predict(double dt) {
   const auto &s = settings_;
   const Vec3 body = s.body_force(); // g - G / rho_f
   const Neighbourhood nb = neighbourhood();
-  const std::size_t n = particles_.size();
-  predicted_velocity_.resize(n);
-  beta_.assign(n, 1.0);
+  const std::size_t n = owned(), all = particles_.size();
+  predicted_velocity_.resize(all);
+  beta_.assign(all, 1.0);
   const auto &kind = particles_.kind;
   const auto &v = particles_.velocity;
   const auto &porosity = particles_.porosity;
@@ -727,15 +803,17 @@ void FluidSolver::predict(double dt) {
     }
     if (s.dimension == 2) predicted_velocity_[i].z = 0.0;
   }
+  // The PPE reads both at the neighbours (divergence, pair coefficients).
+  if (decomposition_) decomposition_->update_ghosts(predicted_velocity_, beta_);
 }
 
 // wall_velocity_[w] = 2 v_w - sum_f v_f W_wf / sum_f W_wf over the fluid neighbours f of each
 // wall particle w (v_w where it has none), the no-slip wall velocity of the viscous terms.
 void FluidSolver::extrapolate_wall_velocity(const Neighbourhood &nb) {
-  const std::size_t n = particles_.size();
+  const std::size_t n = owned();
   const auto &kind = particles_.kind;
   const auto &v = particles_.velocity;
-  wall_velocity_.resize(n);
+  wall_velocity_.resize(particles_.size());
 #pragma omp parallel for schedule(static)
   for (std::size_t w = 0; w < n; ++w) {
     wall_velocity_[w] = v[w];
@@ -751,14 +829,15 @@ void FluidSolver::extrapolate_wall_velocity(const Neighbourhood &nb) {
     }
     if (weight > 0.0) wall_velocity_[w] = v[w] * 2.0 - sum / weight;
   }
+  if (decomposition_) decomposition_->update_ghosts(wall_velocity_);
 }
 
 // The Smagorinsky eddy viscosity of Eq. (5) at each fluid particle, nu_T = (Cs r0)^2 |S|, |S| from
 // the corrected velocity gradient (walls as the viscous term sees them); 0 at wall particles.
 template <class WallValue>
 void FluidSolver::compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall_value) {
-  const std::size_t n = particles_.size();
-  eddy_viscosity_.assign(n, 0.0);
+  const std::size_t n = owned();
+  eddy_viscosity_.assign(particles_.size(), 0.0);
   const auto density = [&](std::size_t j) { return operator_density(j); };
   const double cs = settings_.smagorinsky, delta = settings_.spacing;
   double largest = 0.0;
@@ -771,6 +850,10 @@ void FluidSolver::compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall
     largest = std::max(largest, eddy_viscosity_[i]);
   }
   max_eddy_viscosity_ = largest;
+  if (decomposition_) {
+    decomposition_->update_ghosts(eddy_viscosity_);
+    max_eddy_viscosity_ = decomposition_->max(largest);
+  }
 }
 
 // Stabilized PPE, Eq. (31) with Eq. (26)-(27), as the SPD system -<lap p> = -source over the
@@ -791,40 +874,56 @@ void FluidSolver::assemble_ppe(double dt) {
   // every equation; its right-hand side is made compatible (mean removed) and, after the solve,
   // its lowest pressure is set to 0, the level a closed volume leaves free.
   ppe_row_.assign(n, -1);
-  std::vector<std::uint32_t> parent(n);
-  for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
-  auto root = [&parent](std::uint32_t i) {
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-  };
   auto unknown = [&](std::size_t i) { return kind[i] == Kind::fluid && !surface[i]; };
-  std::vector<std::uint8_t> anchored(n, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!unknown(i)) continue;
-    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
-      const auto j = neighbours_[k];
-      if (kind[j] != Kind::fluid) continue;
-      if (!unknown(j)) { anchored[i] = 1; continue; }
-      const auto a = root(static_cast<std::uint32_t>(i)), b = root(j);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
-    }
-  }
-  for (std::size_t i = 0; i < n; ++i)
-    if (unknown(i) && anchored[i]) anchored[root(static_cast<std::uint32_t>(i))] = 1;
   ppe_particle_.clear();
   floating_.clear();
-  std::vector<int> group_of_root(n, -1);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!unknown(i)) continue;
-    const auto r = root(static_cast<std::uint32_t>(i));
-    ppe_row_[i] = static_cast<int>(ppe_particle_.size());
-    ppe_particle_.push_back(i);
-    if (!anchored[r]) {
-      if (group_of_root[r] < 0) {
-        group_of_root[r] = static_cast<int>(floating_.size());
-        floating_.emplace_back();
+  if (decomposition_) {
+    // The owned unknowns and whether each has a free-surface neighbour; the groups are found
+    // across ranks.
+    const std::size_t owned_count = owned();
+    std::vector<std::uint8_t> is_unknown(owned_count, 0), anchored(owned_count, 0);
+    for (std::size_t i = 0; i < owned_count; ++i) {
+      if (!unknown(i)) continue;
+      is_unknown[i] = 1;
+      for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+        const auto j = neighbours_[k];
+        if (kind[j] == Kind::fluid && !unknown(j)) anchored[i] = 1;
       }
-      floating_[group_of_root[r]].push_back(ppe_row_[i]);
+    }
+    number_unknowns_across_ranks(is_unknown, anchored);
+  } else {
+    std::vector<std::uint32_t> parent(n);
+    for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
+    auto root = [&parent](std::uint32_t i) {
+      while (parent[i] != i) i = parent[i] = parent[parent[i]];
+      return i;
+    };
+    std::vector<std::uint8_t> anchored(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!unknown(i)) continue;
+      for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+        const auto j = neighbours_[k];
+        if (kind[j] != Kind::fluid) continue;
+        if (!unknown(j)) { anchored[i] = 1; continue; }
+        const auto a = root(static_cast<std::uint32_t>(i)), b = root(j);
+        if (a != b) parent[std::max(a, b)] = std::min(a, b);
+      }
+    }
+    for (std::size_t i = 0; i < n; ++i)
+      if (unknown(i) && anchored[i]) anchored[root(static_cast<std::uint32_t>(i))] = 1;
+    std::vector<int> group_of_root(n, -1);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!unknown(i)) continue;
+      const auto r = root(static_cast<std::uint32_t>(i));
+      ppe_row_[i] = static_cast<int>(ppe_particle_.size());
+      ppe_particle_.push_back(i);
+      if (!anchored[r]) {
+        if (group_of_root[r] < 0) {
+          group_of_root[r] = static_cast<int>(floating_.size());
+          floating_.emplace_back();
+        }
+        floating_[group_of_root[r]].push_back(ppe_row_[i]);
+      }
     }
   }
   pinned_ = floating_.size();
@@ -897,12 +996,83 @@ void FluidSolver::assemble_ppe(double dt) {
     ppe_rhs_[r] = -source * row_volume;
     ppe_solution_[r] = particles_.pressure[i]; // warm start
   }
-  for (const auto &group : floating_) { // compatible right-hand side of a pure Neumann group
-    double mean = 0.0;
-    for (int r : group) mean += ppe_rhs_[r];
-    mean /= static_cast<double>(group.size());
-    for (int r : group) ppe_rhs_[r] -= mean;
+  remove_floating_means(ppe_rhs_);
+  if (decomposition_) { // the owned rows with global columns
+    auto &D = distributed_matrix_;
+    D.first_row = ppe_first_row_;
+    D.global_rows = static_cast<std::int64_t>(ppe_global_rows_);
+    D.rows = rows;
+    D.row_start = A.row_start;
+    D.column.resize(A.column.size());
+    for (std::size_t k = 0; k < A.column.size(); ++k) D.column[k] = ppe_global_[A.column[k]];
+    D.value = A.value;
   }
+}
+
+// Decomposed runs: global rows for the owned unknowns (Decomposition::number_rows), local
+// columns for the ghost unknowns after the owned rows (ppe_global_ maps both to global rows),
+// and the floating groups as the connected components of the PPE graph over all ranks that hold
+// no anchored unknown, indexed by their labels in the union over the ranks.
+void FluidSolver::number_unknowns_across_ranks(const std::vector<std::uint8_t> &unknown,
+                                               const std::vector<std::uint8_t> &anchored) {
+  const Decomposition &d = *decomposition_;
+  const std::size_t owned_count = owned(), n = particles_.size();
+  const RowNumbering rows = d.number_rows(unknown);
+  const ComponentLabels groups = d.connected_components(rows.row, anchored, neighbours_);
+  ppe_global_.clear();
+  std::vector<std::int64_t> labels;
+  for (std::size_t i = 0; i < owned_count; ++i) {
+    if (rows.row[i] < 0) continue;
+    ppe_row_[i] = static_cast<int>(ppe_particle_.size());
+    ppe_particle_.push_back(i);
+    ppe_global_.push_back(rows.row[i]);
+    if (!groups.flagged[i]) labels.push_back(groups.label[i]);
+  }
+  for (std::size_t g = owned_count; g < n; ++g) {
+    if (rows.row[g] < 0) continue;
+    ppe_row_[g] = static_cast<int>(ppe_global_.size());
+    ppe_global_.push_back(rows.row[g]);
+  }
+  labels = d.union_over_ranks(std::move(labels));
+  floating_.assign(labels.size(), {});
+  for (std::size_t r = 0; r < ppe_particle_.size(); ++r) {
+    const std::size_t i = ppe_particle_[r];
+    if (groups.flagged[i]) continue;
+    const auto at = std::lower_bound(labels.begin(), labels.end(), groups.label[i]);
+    floating_[static_cast<std::size_t>(at - labels.begin())].push_back(static_cast<int>(r));
+  }
+  ppe_first_row_ = rows.first;
+  ppe_global_rows_ = static_cast<std::size_t>(rows.global);
+}
+
+// A floating group's right-hand side made compatible: its mean (over all ranks) removed.
+void FluidSolver::remove_floating_means(std::vector<double> &rhs) const {
+  if (floating_.empty()) return;
+  std::vector<double> sum(floating_.size(), 0.0), count(floating_.size(), 0.0);
+  for (std::size_t g = 0; g < floating_.size(); ++g) {
+    for (int r : floating_[g]) sum[g] += rhs[r];
+    count[g] = static_cast<double>(floating_[g].size());
+  }
+  if (decomposition_) {
+    decomposition_->sum(sum);
+    decomposition_->sum(count);
+  }
+  for (std::size_t g = 0; g < floating_.size(); ++g) {
+    const double mean = sum[g] / count[g];
+    for (int r : floating_[g]) rhs[r] -= mean;
+  }
+}
+
+// A floating group's lowest pressure (over all ranks) set to 0, the level a closed volume
+// leaves free.
+void FluidSolver::pin_floating_minima(std::vector<double> &x) const {
+  if (floating_.empty()) return;
+  std::vector<double> lowest(floating_.size(), std::numeric_limits<double>::infinity());
+  for (std::size_t g = 0; g < floating_.size(); ++g)
+    for (int r : floating_[g]) lowest[g] = std::min(lowest[g], x[r]);
+  if (decomposition_) decomposition_->min(lowest);
+  for (std::size_t g = 0; g < floating_.size(); ++g)
+    for (int r : floating_[g]) x[r] -= lowest[g];
 }
 
 // Corrector Eq. (24) with the pressure gradient Eq. (29), then the piezo head and hydraulic
@@ -910,7 +1080,7 @@ void FluidSolver::assemble_ppe(double dt) {
 void FluidSolver::correct(double dt) {
   const auto &s = settings_;
   const Neighbourhood nb = neighbourhood();
-  const std::size_t n = particles_.size();
+  const std::size_t n = owned();
   const auto &kind = particles_.kind;
   const auto &porosity = particles_.porosity;
   const auto &p = particles_.pressure;
@@ -935,7 +1105,7 @@ void FluidSolver::correct(double dt) {
       s.gradient_correction == GradientCorrection::everywhere ||
       (s.gradient_correction == GradientCorrection::automatic && s.dimension == 3);
   const bool keep_gradient = porous(); // for the hydraulic gradient and the buoyancy
-  if (keep_gradient) pressure_gradient_.assign(n, Vec3());
+  if (keep_gradient) pressure_gradient_.assign(particles_.size(), Vec3());
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) continue;
@@ -1062,18 +1232,9 @@ void FluidSolver::estimate_added_mass(double dt) {
         rhs[r] = d * row_volume;
         dp[r] = 0.0;
       }
-      for (const auto &group : floating_) {
-        double mean = 0.0;
-        for (int r : group) mean += rhs[r];
-        mean /= static_cast<double>(group.size());
-        for (int r : group) rhs[r] -= mean;
-      }
+      remove_floating_means(rhs);
       pressure_solver_->solve(ppe_matrix_, rhs, dp, s.ppe);
-      for (const auto &group : floating_) { // the level of a closed volume does not push
-        double lowest = dp[group.front()];
-        for (int r : group) lowest = std::min(lowest, dp[r]);
-        for (int r : group) dp[r] -= lowest;
-      }
+      pin_floating_minima(dp); // the level of a closed volume does not push
       double dF = 0.0;
       for (std::size_t i = 0; i < particles_.size(); ++i) {
         if (particles_.kind[i] != Kind::fluid) continue;
@@ -1253,8 +1414,10 @@ void FluidSolver::sum_wall_forces(double dt) {
 // diffuses nor swells. The shift is capped at 0.1 r0 per step.
 void FluidSolver::shift(double dt) {
   const auto &s = settings_;
+  // grad C at the updated positions: the ghosts' too.
+  if (decomposition_) decomposition_->update_ghost_positions(particles_.position);
   const Neighbourhood nb = neighbourhood();
-  const std::size_t n = particles_.size();
+  const std::size_t n = owned();
   const auto &kind = particles_.kind;
   shift_.assign(n, Vec3());
   const double cap = 0.1 * s.spacing;
@@ -1426,11 +1589,9 @@ StepReport FluidSolver::step(double dt) {
                                 std::to_string(walls_claimed_));
   StepReport report;
   auto t0 = Clock::now();
-  // 1. Neighbour search, with a cell sort now and then for memory locality.
-  if (settings_.sort_every > 0 && steps_ % settings_.sort_every == 0) {
-    sort_by_cell();
-    locate_moving_walls();
-  }
+  // 1. Neighbour search, with a cell sort now and then for memory locality (decomposed runs:
+  //    migration to the owning ranks first, the ghost layer after the sort).
+  exchange_particles();
   build_neighbours();
   times_.neighbours += seconds_since(t0);
   // 2. Porosity, Eq. (32), from the solids (fixed zones); skipped where the scene has none.
@@ -1451,21 +1612,22 @@ StepReport FluidSolver::step(double dt) {
   assemble_ppe(dt);
   times_.assembly += seconds_since(t0);
   t0 = Clock::now();
-  report.ppe = pressure_solver_->solve(ppe_matrix_, ppe_rhs_, ppe_solution_, settings_.ppe);
-  for (const auto &group : floating_) { // a floating group's lowest pressure is 0
-    double lowest = ppe_solution_[group.front()];
-    for (int r : group) lowest = std::min(lowest, ppe_solution_[r]);
-    for (int r : group) ppe_solution_[r] -= lowest;
-  }
+  if (decomposition_)
+    report.ppe = distributed_solver_->solve(distributed_matrix_, ppe_rhs_, ppe_solution_, settings_.ppe);
+  else
+    report.ppe = pressure_solver_->solve(ppe_matrix_, ppe_rhs_, ppe_solution_, settings_.ppe);
+  pin_floating_minima(ppe_solution_); // a floating group's lowest pressure is 0
   if (!wall_blocks_.empty()) estimate_added_mass(dt);
   times_.solve += seconds_since(t0);
-  report.ppe_unknowns = ppe_particle_.size();
+  report.ppe_unknowns = decomposition_ ? ppe_global_rows_ : ppe_particle_.size();
   report.pinned = pinned_;
-  report.wall_reflections = wall_reflections_;
+  report.wall_reflections = decomposition_ ? static_cast<long>(decomposition_->sum(static_cast<long long>(wall_reflections_)))
+                                           : wall_reflections_;
   {
     auto &p = particles_.pressure;
-    for (std::size_t i = 0; i < particles_.size(); ++i)
+    for (std::size_t i = 0; i < owned(); ++i)
       if (particles_.kind[i] == Kind::fluid) p[i] = ppe_row_[i] >= 0 ? ppe_solution_[ppe_row_[i]] : 0.0;
+    if (decomposition_) decomposition_->update_ghosts(p); // the corrector's gradient reads them
   }
   // 7. Corrector, Eq. (24), and position update, Eq. (30).
   t0 = Clock::now();
@@ -1473,9 +1635,11 @@ StepReport FluidSolver::step(double dt) {
   if (settings_.shifting > 0.0) shift(dt);
   times_.corrector += seconds_since(t0);
 
-  for (std::size_t i = 0; i < particles_.size(); ++i) {
+  // 8. Checks (collective in decomposed runs: every rank stops with the same message) and limits.
+  std::string failure;
+  for (std::size_t i = 0; i < owned(); ++i) {
     report.free_surface_particles += particles_.free_surface[i];
-    if (particles_.kind[i] != Kind::fluid) continue;
+    if (particles_.kind[i] != Kind::fluid || !failure.empty()) continue;
     const Vec3 &r = particles_.position[i];
     const Vec3 &v = particles_.velocity[i];
     const auto finite = [](const Vec3 &a) {
@@ -1485,9 +1649,9 @@ StepReport FluidSolver::step(double dt) {
       char what[200];
       std::snprintf(what, sizeof what, "position (%g, %g, %g), velocity (%g, %g, %g), pressure %g",
                     r.x, r.y, r.z, v.x, v.y, v.z, particles_.pressure[i]);
-      throw std::runtime_error("isph: particle " + std::to_string(particles_.id[i]) +
-                               " has a non-finite value at step " + std::to_string(steps_ + 1) +
-                               ": " + what);
+      failure = "isph: particle " + std::to_string(particles_.id[i]) +
+                " has a non-finite value at step " + std::to_string(steps_ + 1) + ": " + what;
+      continue;
     }
     // A particle beyond a bounded face of the box (an open top, or through a wall's layers)
     // has left the fluid domain: stop rather than lose it.
@@ -1496,16 +1660,23 @@ StepReport FluidSolver::step(double dt) {
       if (r[a] < grid_lo_[a] || r[a] > grid_hi_[a]) {
         char where[160];
         std::snprintf(where, sizeof where, "(%g, %g, %g)", r.x, r.y, r.z);
-        throw std::runtime_error("isph: particle " + std::to_string(particles_.id[i]) +
-                                 " left the fluid domain at " + where + " at step " +
-                                 std::to_string(steps_ + 1) + " (the box and its wall layers)");
+        failure = "isph: particle " + std::to_string(particles_.id[i]) + " left the fluid domain at " +
+                  where + " at step " + std::to_string(steps_ + 1) + " (the box and its wall layers)";
+        break;
       }
     }
   }
+  if (decomposition_) decomposition_->throw_if_any(!failure.empty(), failure);
+  else if (!failure.empty()) throw std::runtime_error(failure);
   double max_speed = 0.0; // of the intrinsic velocity, for the CFL limit
-  for (std::size_t i = 0; i < particles_.size(); ++i)
+  for (std::size_t i = 0; i < owned(); ++i)
     if (particles_.kind[i] == Kind::fluid)
       max_speed = std::max(max_speed, norm(particles_.velocity[i]) / particles_.porosity[i]);
+  if (decomposition_) {
+    max_speed = decomposition_->max(max_speed);
+    report.free_surface_particles = static_cast<std::size_t>(
+        decomposition_->sum(static_cast<long long>(report.free_surface_particles)));
+  }
   report.dt_limit_cfl = max_speed > 0.0 ? settings_.cfl * settings_.h() / max_speed : 0.0;
   // With turbulence, the largest nu_f + nu_T of the predictor (eps >= porosity_min enlarges nu_E
   // inside porous zones by 1/eps; the limit is stated for open water, as without turbulence).
@@ -1539,6 +1710,8 @@ void FluidSolver::pair_state(State &st, Solver &solver, F &&f) {
 }
 
 SolverState FluidSolver::state() const {
+  if (decomposition_)
+    throw std::logic_error("isph: checkpoints of a fluid decomposed over MPI ranks are not ported yet");
   SolverState st;
   pair_state(st, *this, [](auto &saved, const auto &member) { saved = member; });
   for (const WallBlock &block : wall_blocks_)
@@ -1547,6 +1720,8 @@ SolverState FluidSolver::state() const {
 }
 
 void FluidSolver::restore(SolverState st) {
+  if (decomposition_)
+    throw std::logic_error("isph: restart: a fluid decomposed over MPI ranks cannot restore yet");
   if (!wall_blocks_.empty() || prepared_)
     throw std::logic_error("isph: restart: restore a solver right after building it");
   const Particles &p = st.particles;
@@ -1625,7 +1800,7 @@ Diagnostics FluidSolver::diagnostics() const {
   Diagnostics d;
   const double rho = settings_.density;
   const bool have_lists = neighbours_.size() == particles_.size();
-  for (std::size_t i = 0; i < particles_.size(); ++i) {
+  for (std::size_t i = 0; i < owned(); ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     ++d.fluid_particles;
     const double eps = particles_.porosity[i];
@@ -1645,6 +1820,14 @@ Diagnostics FluidSolver::diagnostics() const {
     const double v2 = norm2(vf);
     d.kinetic_energy += 0.5 * particles_.mass[i] * v2;
     d.max_speed = std::max(d.max_speed, std::sqrt(v2));
+  }
+  if (decomposition_) {
+    const Decomposition &D = *decomposition_;
+    d.fluid_particles = static_cast<std::size_t>(D.sum(static_cast<long long>(d.fluid_particles)));
+    d.volume = D.sum(d.volume);
+    d.kinetic_energy = D.sum(d.kinetic_energy);
+    d.max_speed = D.max(d.max_speed);
+    d.density_error = D.max(d.density_error);
   }
   diagnostics_ = d;
   diagnostics_step_ = steps_;

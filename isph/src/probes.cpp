@@ -11,7 +11,16 @@
 
 namespace isph {
 
+namespace {
+// The sensors sum over the particles of one rank: a decomposed fluid's would be partial sums.
+void refuse_decomposed(const FluidSolver &solver) {
+  if (solver.decomposed())
+    throw std::logic_error("isph: sensors of a fluid decomposed over MPI ranks are not ported yet");
+}
+} // namespace
+
 double pressure_at(const FluidSolver &solver, const Vec3 &point) {
+  refuse_decomposed(solver);
   const auto &s = solver.settings();
   const auto &p = solver.particles();
   double sum = 0.0, weight = 0.0;
@@ -36,6 +45,7 @@ double piezo_head_at(const FluidSolver &solver, const Vec3 &point) {
 }
 
 double surface_elevation(const FluidSolver &solver, double x) {
+  refuse_decomposed(solver);
   const auto &s = solver.settings();
   const auto &p = solver.particles();
   const int up = solver.up_axis();
@@ -105,6 +115,7 @@ double surface_elevation(const FluidSolver &solver, double x) {
 }
 
 double volume_flux(const FluidSolver &solver, double x) {
+  refuse_decomposed(solver);
   const auto &s = solver.settings();
   const auto &p = solver.particles();
   const double half = 0.5 * s.spacing;

@@ -1,5 +1,5 @@
 """fix isph/fluid from input scripts: bad input is refused with a clear message, and a fluid
-scene gives the same thermo output on 1 and 2 ranks."""
+scene agrees on 1, 2 and 4 ranks (decomposed)."""
 import subprocess
 
 import pytest
@@ -63,18 +63,51 @@ def thermo_lines(log):
     return lines
 
 
-def test_fluid_scene_same_on_one_and_two_ranks(isphdem, tmp_path):
+def last_output(folder):
+    """The last HDF5 output of a run, rows sorted by particle id (the row order depends on the
+    rank count in a decomposed run)."""
+    import sys
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import isph_output
+    step = isph_output.read_step(isph_output.list_steps(folder, "fluid")[-1][2])
+    order = step["id"].argsort()
+    return {k: (v[order] if hasattr(v, "shape") and v.shape[:1] == order.shape else v)
+            for k, v in step.items()}
+
+
+def test_fluid_scene_agrees_on_one_two_and_four_ranks(isphdem, tmp_path):
+    # The dam break without coupling runs decomposed over LIGGGHTS's sub-domains at 2 and 4
+    # ranks: the same particles (ids) in the last output, the surge front within 0.1 %, the
+    # thermo columns to the PPE tolerance (the solves differ by partition, at 1e-8).
     case = ROOT / "cases" / "dambreak" / "in.dambreak"
-    logs = {}
-    for np in (1, 2):
+    logs, outputs = {}, {}
+    for np in (1, 2, 4):
         cwd = tmp_path / f"np{np}"
         cwd.mkdir()
-        run_script(isphdem, case, cwd, np=np, variables={"res": 20, "T_end": 0.5, "out": "out"})
+        run_script(isphdem, case, cwd, np=np, variables={"res": 20, "T_end": 1.0, "out": "out"})
         logs[np] = thermo_lines(cwd / "log.run")
+        outputs[np] = last_output(cwd / "out")
+        text = (cwd / "log.run").read_text(errors="replace")
+        if np > 1:
+            assert f"parallel: fluid decomposed over {np} ranks" in text
     assert len(logs[1]) > 3
-    # The fluid is not yet decomposed: every rank computes it whole, so the output is the same
-    # to the last digit.
-    assert logs[1] == logs[2]
+    reference = outputs[1]
+    front = reference["position"][reference["kind"] == 0, 0].max()
+    for np in (2, 4):
+        out = outputs[np]
+        assert out["step"] == reference["step"]
+        assert (out["id"] == reference["id"]).all()
+        assert (out["kind"] == reference["kind"]).all()
+        np_front = out["position"][out["kind"] == 0, 0].max()
+        print(f"np {np}: {len(out['id'])} particles, front {np_front:.6f} m against {front:.6f} m, "
+              f"max |dx| {abs(out['position'] - reference['position']).max():.3e} m")
+        assert abs(np_front - front) < 1e-3 * front
+        assert len(logs[np]) == len(logs[1])
+        for mine, theirs in zip(logs[np][1:], logs[1][1:]):  # after the header
+            a, b = [float(v) for v in mine.split()], [float(v) for v in theirs.split()]
+            assert a[:3] == b[:3]  # step, time, fluid particles
+            for x, y in zip(a[3:5], b[3:5]):  # volume, kinetic energy
+                assert abs(x - y) <= 1e-6 * max(abs(y), 1e-12), (mine, theirs)
 
 
 def test_progress_globals_report_rate_and_time_left(isphdem, tmp_path):

@@ -29,13 +29,23 @@ endforeach()
 # MPI tests of isph (decomposition, halo, migration, distributed PPE): one executable, written to
 # work at any rank count, registered at 1, 2 and 4 ranks (oversubscribed on small machines).
 file(GLOB ISPH_MPI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/isph_mpi/*.cpp)
-add_executable(isph_mpi_tests ${ISPH_MPI_TEST_SOURCES})
-target_link_libraries(isph_mpi_tests PRIVATE isph mpi_gtest_main isphdem_warnings)
-foreach(np 1 2 4)
-  add_test(NAME isph_mpi_np${np}
-           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe
-                   $<TARGET_FILE:isph_mpi_tests>)
-  set_tests_properties(isph_mpi_np${np} PROPERTIES
-    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1"
-    TIMEOUT 120)
+# The fluid solver's decomposed runs (test_fluid_*: a few thousand particles, hundreds of steps)
+# have their own executable and timeout, so that the infrastructure tests stay quick.
+set(ISPH_FLUID_MPI_TEST_SOURCES ${ISPH_MPI_TEST_SOURCES})
+list(FILTER ISPH_FLUID_MPI_TEST_SOURCES INCLUDE REGEX "/test_fluid_[^/]*\\.cpp$")
+list(FILTER ISPH_MPI_TEST_SOURCES EXCLUDE REGEX "/test_fluid_[^/]*\\.cpp$")
+set(isph_mpi_timeout 120)
+set(isph_fluid_mpi_timeout 600)
+foreach(suite isph_mpi isph_fluid_mpi)
+  string(TOUPPER ${suite} SUITE)
+  add_executable(${suite}_tests ${${SUITE}_TEST_SOURCES})
+  target_link_libraries(${suite}_tests PRIVATE isph mpi_gtest_main isphdem_warnings)
+  foreach(np 1 2 4)
+    add_test(NAME ${suite}_np${np}
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe
+                     $<TARGET_FILE:${suite}_tests>)
+    set_tests_properties(${suite}_np${np} PROPERTIES
+      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1"
+      TIMEOUT ${${suite}_timeout})
+  endforeach()
 endforeach()

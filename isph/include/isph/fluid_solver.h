@@ -3,6 +3,8 @@
 // incompressible Navier-Stokes with a free surface.
 #pragma once
 
+#include "isph/decomposition.h"
+#include "isph/distributed_solver.h"
 #include "isph/kernel.h"
 #include "isph/neighbours.h"
 #include "isph/operators.h"
@@ -107,6 +109,24 @@ public:
   const FluidSettings &settings() const { return settings_; }
   const CubicSplineKernel &kernel() const { return kernel_; }
 
+  // --- Running over MPI ranks (isph/PARALLEL.md) ---
+  // From now on the fluid is decomposed: each rank keeps the particles of the scene that it owns
+  // (Decomposition::owns), and every step migrates them, builds the ghost layer within the
+  // kernel support and solves the PPE over global rows with the distributed backend of
+  // settings().ppe_solver. Call on every rank after the scene is built (fill, walls, solids),
+  // identically on all, before the first step. Without it the solver is serial: every rank
+  // that runs one holds and computes the whole fluid. Collective. Throws std::invalid_argument,
+  // on all ranks, for what is not decomposed yet (grains, moving walls, porous zones, level
+  // control), a 2-d fluid split along z, or a PPE solver with no distributed backend.
+  void decompose(Decomposition decomposition);
+  bool decomposed() const { return decomposition_ != nullptr; }
+  const Decomposition *decomposition() const { return decomposition_.get(); }
+  // The particles of this rank: [0, owned()) of particles(); ghosts (decomposed runs, after a
+  // step or update_neighbours_and_density()) follow them. All particles in a serial run.
+  std::size_t owned() const {
+    return decomposition_ && decomposition_->has_ghosts() ? decomposition_->n_owned() : particles_.size();
+  }
+
   // Fills the lattice sites lo + (k + 1/2) r0 of the box for which inside(x) holds with fluid
   // particles at rest. Returns how many were added.
   std::size_t fill(const std::function<bool(const Vec3 &)> &inside);
@@ -169,6 +189,7 @@ public:
   Particles &particles() { return particles_; }
   const Particles &particles() const { return particles_; }
   const NeighbourList &neighbours() const { return neighbours_; }
+  // Sums and maxima over all ranks in a decomposed run (collective there).
   Diagnostics diagnostics() const;
   const StageTimes &stage_times() const { return times_; }
   double time() const { return time_; }
@@ -212,6 +233,12 @@ private:
   template <class WallValue> void compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall_value);
   void extrapolate_wall_velocity(const Neighbourhood &nb);
   void assemble_ppe(double dt);
+  void number_unknowns_across_ranks(const std::vector<std::uint8_t> &unknown,
+                                    const std::vector<std::uint8_t> &anchored);
+  void remove_floating_means(std::vector<double> &rhs) const;
+  void pin_floating_minima(std::vector<double> &x) const;
+  void exchange_particles();
+  void refuse_if_decomposed(const char *what) const;
   void correct(double dt);
   void shift(double dt);
   Vec3 wall_pressure_gradient_extension(std::size_t wall) const;
@@ -285,6 +312,13 @@ private:
   std::vector<std::vector<int>> floating_; // PPE rows of each group with no free surface
   CsrMatrix ppe_matrix_;
   std::vector<double> ppe_rhs_, ppe_solution_;
+  // Decomposed runs: the ranks' layout, the PPE over global rows.
+  std::unique_ptr<Decomposition> decomposition_;
+  std::unique_ptr<DistributedPressureSolver> distributed_solver_;
+  DistributedCsrMatrix distributed_matrix_;
+  std::vector<std::int64_t> ppe_global_;  // global row of each column of ppe_matrix_
+  std::int64_t ppe_first_row_ = 0;        // global row of this rank's first unknown
+  std::size_t ppe_global_rows_ = 0;       // unknowns on all ranks
   StepReport last_;
   mutable Diagnostics diagnostics_; // of step diagnostics_step_
   mutable long diagnostics_step_ = -1;

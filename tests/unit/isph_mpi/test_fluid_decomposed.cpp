@@ -1,0 +1,201 @@
+// The fluid solver decomposed over the ranks (FluidSolver::decompose) against the serial solver
+// from the same initial state: a 2-d dam break, 40 x 50 water particles at r0 = 4 mm (a column
+// 0.16 m wide, H = 0.2 m high, in a 0.24 m square tank, so that the sub-boxes of 2 and 4 ranks
+// cut through the water from the first step), dt = 0.2 ms, with each distributed PPE backend.
+// Every rank also runs the serial solver, so the comparison needs no file.
+//
+// Tolerances, from the PPE's: each solve stops at a relative residual of 1e-8. The decomposed
+// run differs from the serial one by the order of the SPH sums (round-off, 1e-16 relative) and,
+// with hypre, by the AMG hierarchy, which depends on the partition (other iterates, a few more
+// iterations); either way the two pressures of a step solve (nearly) the same system to 1e-8 in
+// the residual, so they differ by at most 1e-8 times the condition number of the PPE matrix
+// (~(H / r0)^2 = 2500 here), ~3e-5 of rho g H: 1 % of rho g H is that bound with a margin of
+// 300. That error lies in the smooth modes (the smallest eigenvalues, which is where the
+// condition number comes from), so its gradient is ~ delta p / H and a step changes the
+// velocity by dv ~ dt g (delta p / rho g H) = 6e-8 m/s; over N = 200 steps the positions move
+// by N dt dv ~ 6e-7 r0 if the errors are independent from step to step, N^2 dt dv / 2 ~ 6e-5
+// r0 if they were all of one sign; 1e-3 r0 leaves room for the growth of the differences at the
+// splash front, where the flow amplifies them.
+// Measured (r0 units, rho g H units): hypre-amg at 2 / 4 ranks 2.4e-11 / 4.6e-11 in position,
+// 4.7e-10 / 5.9e-10 in pressure; isph-cg (partition-independent iterates) ~1e-13 for both.
+#include "isph/fluid_solver.h"
+#include "support.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace {
+
+using namespace isph_test;
+
+constexpr double r0 = 0.004, H = 0.2, rho = 1000.0, g = 9.81, dt = 2e-4;
+
+isph::FluidSettings dam_break_settings(const std::string &ppe_solver, double tank = 0.24) {
+  isph::FluidSettings s;
+  s.dimension = 2;
+  s.spacing = r0;
+  s.density = rho;
+  s.viscosity = 1e-6;
+  s.gravity = Vec3(0.0, -g, 0.0);
+  s.box.lo = Vec3(0.0, 0.0, -0.5 * r0);
+  s.box.hi = Vec3(tank, 0.24, 0.5 * r0);
+  s.wall[static_cast<int>(isph::Face::xlo)] = true;
+  s.wall[static_cast<int>(isph::Face::xhi)] = true;
+  s.wall[static_cast<int>(isph::Face::ylo)] = true;
+  s.ppe_solver = ppe_solver;
+  return s;
+}
+
+void build_dam_break(isph::FluidSolver &fluid, double column = 0.16) {
+  fluid.fill([column](const Vec3 &r) { return r.x < column && r.y < H; });
+  fluid.build_walls();
+}
+
+struct Row {
+  std::int64_t id;
+  double x, y, p;
+  std::uint8_t kind;
+};
+
+// The owned particles of every rank (a serial solver's own), sorted by id.
+std::vector<Row> gathered(const isph::FluidSolver &fluid) {
+  const auto &p = fluid.particles();
+  std::vector<Row> mine;
+  for (std::size_t i = 0; i < fluid.owned(); ++i)
+    mine.push_back({p.id[i], p.position[i].x, p.position[i].y, p.pressure[i],
+                    static_cast<std::uint8_t>(p.kind[i])});
+  auto all = fluid.decomposed() ? all_gather(mine) : mine;
+  std::sort(all.begin(), all.end(), [](const Row &a, const Row &b) { return a.id < b.id; });
+  return all;
+}
+
+bool ids_unique_and_complete(const std::vector<Row> &rows, std::size_t expected) {
+  if (rows.size() != expected) return false;
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    if (rows[k].id != static_cast<std::int64_t>(k)) return false; // ids are 0 .. N-1
+  return true;
+}
+
+void compare_with_serial(const std::string &backend, const std::string &serial_backend) {
+  const int steps = 200;
+  isph::FluidSolver serial(dam_break_settings(serial_backend));
+  build_dam_break(serial);
+  isph::FluidSolver decomposed(dam_break_settings(backend));
+  build_dam_break(decomposed);
+  const std::size_t total = serial.particles().size();
+  decomposed.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, decomposed.settings().box));
+  serial.update_neighbours_and_density();
+  decomposed.update_neighbours_and_density();
+  int iterations_serial = 0, iterations_decomposed = 0;
+  for (int k = 0; k < steps; ++k) {
+    iterations_serial += serial.step(dt).ppe.iterations;
+    const auto report = decomposed.step(dt);
+    iterations_decomposed += report.ppe.iterations;
+    ASSERT_TRUE(report.ppe.converged) << "step " << k + 1;
+  }
+  const auto a = gathered(serial), b = gathered(decomposed);
+  ASSERT_TRUE(ids_unique_and_complete(a, total));
+  ASSERT_TRUE(ids_unique_and_complete(b, total)) << b.size() << " particles for " << total;
+  double dx = 0.0, dp = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].kind, b[k].kind);
+    dx = std::max(dx, std::hypot(a[k].x - b[k].x, a[k].y - b[k].y));
+    if (a[k].kind == 0) dp = std::max(dp, std::abs(a[k].p - b[k].p));
+  }
+  const auto ds = serial.diagnostics(), dd = decomposed.diagnostics();
+  if (world_rank() == 0)
+    std::printf("[ measured ] dam break, %s at %d ranks vs serial %s, %d steps: max |dx| %.3e r0, "
+                "max |dp| %.3e rho g H, PPE iterations %d vs %d, volume %.9f vs %.9f\n",
+                backend.c_str(), world_size(), serial_backend.c_str(), steps, dx / r0,
+                dp / (rho * g * H), iterations_decomposed, iterations_serial, dd.volume, ds.volume);
+  EXPECT_LT(dx, 1e-3 * r0);
+  EXPECT_LT(dp, 1e-2 * rho * g * H);
+  EXPECT_EQ(dd.fluid_particles, ds.fluid_particles);
+  EXPECT_NEAR(dd.volume, ds.volume, 1e-6 * ds.volume);
+  EXPECT_NEAR(dd.kinetic_energy, ds.kinetic_energy, 1e-3 * ds.kinetic_energy);
+  EXPECT_NEAR(dd.max_speed, ds.max_speed, 1e-3 * ds.max_speed);
+}
+
+TEST(FluidDecomposed, DamBreakMatchesSerialHypre) { compare_with_serial("hypre-amg", "hypre-amg"); }
+
+TEST(FluidDecomposed, DamBreakMatchesSerialJacobiCg) { compare_with_serial("isph-cg", "isph-cg"); }
+
+// 1000 steps (0.2 s) of a column 0.12 m wide in a 0.4 m tank (the 0.24 m tank's run-up would
+// leave it over the top): the surge crosses the sub-boxes and reaches the far wall; every
+// particle is still there, once.
+TEST(FluidDecomposed, DamBreakLosesNoParticle) {
+  isph::FluidSolver fluid(dam_break_settings("isph-cg", 0.4));
+  build_dam_break(fluid, 0.12);
+  const std::size_t total = fluid.particles().size();
+  fluid.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, fluid.settings().box));
+  fluid.update_neighbours_and_density();
+  for (int k = 0; k < 1000; ++k) fluid.step(dt);
+  const auto rows = gathered(fluid);
+  EXPECT_TRUE(ids_unique_and_complete(rows, total)) << rows.size() << " particles for " << total;
+  double front = 0.0;
+  for (const Row &r : rows)
+    if (r.kind == 0) front = std::max(front, r.x);
+  if (world_rank() == 0)
+    std::printf("[ measured ] dam break at %d ranks, 1000 steps: %zu particles, front %.4f m\n",
+                world_size(), rows.size(), front);
+  EXPECT_GT(front, 0.38); // the surge has reached the far wall
+}
+
+// A closed, full tank (walls on all four sides, 25 x 25 particles): no free surface, so the
+// whole water is one floating PPE group spanning the ranks (mean of the right-hand side
+// removed, lowest pressure pinned to 0 over all ranks). 20 steps against the serial solver.
+TEST(FluidDecomposed, ClosedTankFloatingGroupMatchesSerial) {
+  auto s = dam_break_settings("isph-cg", 0.1);
+  s.box.hi.y = 0.1;
+  s.wall[static_cast<int>(isph::Face::yhi)] = true;
+  isph::FluidSolver serial(s), decomposed(s);
+  for (auto *fluid : {&serial, &decomposed}) {
+    fluid->fill([](const Vec3 &) { return true; });
+    fluid->build_walls();
+  }
+  decomposed.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, s.box));
+  serial.update_neighbours_and_density();
+  decomposed.update_neighbours_and_density();
+  isph::StepReport a, b;
+  for (int k = 0; k < 20; ++k) {
+    a = serial.step(dt);
+    b = decomposed.step(dt);
+  }
+  EXPECT_EQ(a.pinned, 1u);
+  EXPECT_EQ(b.pinned, 1u);
+  EXPECT_EQ(b.ppe_unknowns, a.ppe_unknowns);
+  const auto ra = gathered(serial), rb = gathered(decomposed);
+  ASSERT_EQ(ra.size(), rb.size());
+  double dp = 0.0, lowest = 1e300, highest = 0.0;
+  for (std::size_t k = 0; k < ra.size(); ++k) {
+    if (ra[k].kind != 0) continue;
+    dp = std::max(dp, std::abs(ra[k].p - rb[k].p));
+    lowest = std::min(lowest, rb[k].p);
+    highest = std::max(highest, rb[k].p);
+  }
+  const double scale = rho * g * 0.1;
+  if (world_rank() == 0)
+    std::printf("[ measured ] closed tank at %d ranks: max |dp| %.3e rho g H, p from %.3e to %.3e "
+                "rho g H\n", world_size(), dp / scale, lowest / scale, highest / scale);
+  EXPECT_LT(dp, 1e-2 * scale);
+  EXPECT_EQ(lowest, 0.0);             // the pinned level
+  EXPECT_NEAR(highest, scale, 0.1 * scale); // hydrostatic to the floor
+}
+
+// What is not decomposed is refused on every rank, naming it.
+TEST(FluidDecomposed, RefusesWhatIsNotDecomposed) {
+  auto s = dam_break_settings("eigen-ic");
+  isph::FluidSolver fluid(s);
+  build_dam_break(fluid);
+  try {
+    fluid.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, s.box));
+    FAIL() << "a serial-only PPE solver was accepted";
+  } catch (const std::invalid_argument &e) {
+    EXPECT_NE(std::string(e.what()).find("eigen-ic"), std::string::npos) << e.what();
+  }
+}
+
+} // namespace
