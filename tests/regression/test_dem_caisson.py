@@ -78,3 +78,18 @@ def test_paper_caisson_rigid_and_multisphere(tmp_path):
         _rest_height_ok(out, 19.5, 18.5, vz_tol=1e-3)
         heights[body] = out["z_centre_cm"]
     assert heights["rigid"] == pytest.approx(heights["multisphere"], abs=1e-6)
+
+
+def test_caisson_push_deck_runs(isphdem, tmp_path):
+    """cases/breakwater/caisson_push.in (issue 7's dry check of the seated caisson) for a few
+    steps: the seated mound and the caisson are read and built, a ramped push on the bottom
+    layer and the uplift are applied, and the motion columns are written."""
+    case = ROOT / "cases" / "breakwater"
+    run_script(isphdem, case / "caisson_push.in", tmp_path, timeout=600, variables=dict(
+        inputs=INPUTS, mound_file=case / "mound_seated.dump", t_run=0.0005, thermo_every=5,
+        F_push=7.3e5, t_ramp=0.001, F_lift=9e5, push_at="base", out="push"))
+    rows = (tmp_path / "push.csv").read_text().split("\n")
+    cols = rows[0].lstrip("# ").split()
+    assert cols[:5] == ["t", "push", "slide", "settle", "rotation"]
+    last = [float(v) for v in rows[-2].split()]
+    assert 0.0 < last[1] <= 7.3e5 and abs(last[2]) < 0.01  # cm: 0.5 ms in, barely moved
