@@ -93,3 +93,14 @@ def test_caisson_push_deck_runs(isphdem, tmp_path):
     assert cols[:5] == ["t", "push", "slide", "settle", "rotation"]
     last = [float(v) for v in rows[-2].split()]
     assert 0.0 < last[1] <= 7.3e5 and abs(last[2]) < 0.01  # cm: 0.5 ms in, barely moved
+
+
+@pytest.mark.parametrize("mu_sc, holds", [(0.752, True), (0.0, False)])
+def test_rigid_body_pair_contacts_carry_friction(isphdem, tmp_path, mu_sc, holds):
+    """liggghts_inputs/push_on_grains.in: the small caisson on fixed grains pushed by half its
+    weight holds with Table 1's mu_s (measured 0.012 cm in 0.2 s) and slides away frictionless."""
+    proc = run_script(isphdem, INPUTS / "push_on_grains.in", tmp_path, timeout=600,
+                      variables=dict(inputs=INPUTS, bp_F=0.5, mu_sc=mu_sc))
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("push_on_grains:")][-1]
+    slide = abs(float(line.split("slide")[1].split()[0]))
+    assert (slide < 0.05) if holds else (slide > 1.0)
