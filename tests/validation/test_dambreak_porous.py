@@ -26,9 +26,10 @@ def liu_run(isphdem_module, tmp_path_factory):
     def get(beta, gamma):
         if (beta, gamma) not in _runs:
             cwd = tmp_path_factory.mktemp(f"liu_{beta}_{gamma}")
-            run_script(isphdem_module, CASE, cwd, timeout=3600, variables={
+            proc = run_script(isphdem_module, CASE, cwd, timeout=3600, check=False, variables={
                 "r0": R0, "dt": DT, "beta": beta, "gamma": gamma, "Ht": HT, "out": "out"})
             s = liu.summarise(cwd, R0)
+            s["finished"] = proc.returncode == 0
             h = s["history"][1:]
             print(f"liu beta {beta} gamma {gamma}: RMS (cm) " +
                   ", ".join(f"{t} {e:.2f}" for t, e in s["rms_cm"].items()) +
@@ -44,6 +45,7 @@ def liu_run(isphdem_module, tmp_path_factory):
 @pytest.mark.full
 def test_profiles_with_ergun_beta(liu_run):
     s = liu_run(1.75, 0.01)
+    assert s["finished"]
     # 1.2 cm: the bound (the digitised profiles scatter by ~0.5 cm about a smooth line).
     for t in CHECKED:
         assert s["rms_cm"][t] < 1.2, t
@@ -51,9 +53,11 @@ def test_profiles_with_ergun_beta(liu_run):
 
 @pytest.mark.full
 @pytest.mark.xfail(strict=True, reason="beta = 0.5 (the paper's calibration) lets the reservoir "
-                   "drain too fast here: RMS 2.8 / 2.7 cm at 0.4 / 0.8 s (README of the case)")
+                   "drain too fast here: RMS 2.8 cm at 0.4 s, and a droplet shot up the wall stops "
+                   "the run at 0.83 s (README of the case)")
 def test_profiles_with_calibrated_beta(liu_run):
     s = liu_run(0.5, 0.01)
+    assert s["finished"]
     for t in CHECKED:
         assert s["rms_cm"][t] < 1.2, t
 
@@ -61,6 +65,7 @@ def test_profiles_with_calibrated_beta(liu_run):
 @pytest.mark.full
 def test_stabilization_keeps_volume_and_density(liu_run):
     stable, plain = liu_run(1.75, 0.01), liu_run(1.75, 0.0)
+    assert stable["finished"] and plain["finished"]
     # 0.5 %: the bound of the ISPH core's dam break for the stabilized run.
     assert stable["max_volume_change"] < 0.005
     # gamma = 0 lets the density drift (the paper's Fig. 6c): the stabilized run holds the
