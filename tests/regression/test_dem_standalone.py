@@ -41,6 +41,7 @@ SCRIPTS = {
     "liggghts_inputs/pack_mound.in": TINY_MOUND,
     "liggghts_inputs/drop_caisson.in": SMALL_CAISSON,
     "liggghts_inputs/collide_pair.in": {},
+    "liggghts_inputs/push_on_grains.in": {},
     "cases/dem_mound/in.dem_mound": dict(TINY_MOUND, frame_every=2000),
 }
 
