@@ -851,6 +851,13 @@ void FixIsphFluid::post_run() {
                 t.corrector, 100 * t.corrector / total, rest, 100 * rest / total,
                 steps_taken_ > 0 ? double(ppe_iterations_) / steps_taken_ : 0.0);
   utils_print(line);
+  const auto &e = solver_->effect_runs();
+  std::snprintf(line, sizeof line,
+                "fix isph/fluid effects run: porosity %ld, resistance %ld, piezo_head %ld, grains %ld, "
+                "moving_walls %ld, turbulence %ld, level_control %ld\n",
+                e.porosity, e.resistance, e.piezo_head, e.grains, e.moving_walls, e.turbulence,
+                e.level_control);
+  utils_print(line);
 }
 
 double FixIsphFluid::compute_vector(int n) {

@@ -369,6 +369,7 @@ void FluidSolver::move_walls(std::size_t b, const std::vector<Vec3> &positions,
 // porosity of the apparent volumes (operator_density).
 void FluidSolver::compute_porosity() {
   if (solids_.empty()) return;
+  ++effect_runs_.porosity;
   const auto &s = settings_;
   // The solids within reach of each particle's own support 2 h_i (variable smoothing: up to the
   // largest h_i, as the neighbour lists); with the fixed 2 h a particle whose h_i had grown
@@ -462,6 +463,7 @@ void FluidSolver::prepare() {
 // where the symmetric form of Eq. (57) would differentiate the jump of z across a periodic
 // boundary and carry the lattice error of Eq. (29).
 void FluidSolver::compute_head() {
+  ++effect_runs_.piezo_head;
   const auto &s = settings_;
   const std::size_t n = particles_.size();
   const double g = norm(s.gravity);
@@ -805,6 +807,7 @@ void FluidSolver::predict(double dt) {
     return no_slip ? wall_velocity_[j] : v[i];
   };
   if (turbulent) compute_eddy_viscosity(nb, wall_value);
+  if (grains || porous_scene) ++effect_runs_.resistance;
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) {
@@ -895,6 +898,7 @@ void FluidSolver::extrapolate_wall_velocity(const Neighbourhood &nb) {
 // the corrected velocity gradient (walls as the viscous term sees them); 0 at wall particles.
 template <class WallValue>
 void FluidSolver::compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall_value) {
+  ++effect_runs_.turbulence;
   const std::size_t n = owned();
   eddy_viscosity_.assign(particles_.size(), 0.0);
   const auto density = [&](std::size_t j) { return operator_density(j); };
@@ -1264,6 +1268,7 @@ double FluidSolver::wall_extension(std::size_t i, std::size_t j, const Vec3 &r, 
 // force sum of sum_wall_forces differentiated the same way: M_a = -dt dF_a / dv_a. In a gap
 // (the water squeezed between a sinking block and the floor) it grows as the gap closes.
 void FluidSolver::estimate_added_mass(double dt) {
+  ++effect_runs_.moving_walls;
   const auto &s = settings_;
   const Neighbourhood nb = neighbourhood();
   const double rho = s.density;
@@ -1358,6 +1363,7 @@ void FluidSolver::keep_off_moving_walls(double dt) {
 // - porosity Eq. (45), water velocity and hydraulic gradient Eq. (58): kernel averages
 //   sum_j V_j phi_j W / sum_j V_j W over the water particles near the grain.
 void FluidSolver::couple_grains() {
+  ++effect_runs_.grains;
   const auto &s = settings_;
   const std::size_t G = grains_.size();
   auto &c = grain_coupling_;
@@ -1542,6 +1548,7 @@ double FluidSolver::measure_level(const LevelZone &zone, std::vector<std::size_t
 void FluidSolver::control_levels() {
   const auto &s = settings_;
   if (s.levels.empty()) return;
+  ++effect_runs_.level_control;
   const int up = up_axis();
   const double r0 = s.spacing, volume = s.particle_volume();
   levels_.resize(s.levels.size());

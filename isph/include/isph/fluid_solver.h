@@ -66,6 +66,18 @@ struct GrainCoupling {
 };
 
 // Time spent per stage (seconds, accumulated since construction).
+// How many times the code of each optional effect ran: the promise that a scene pays only for
+// the effects it names (a fluid-only scene shows zeros throughout).
+struct EffectRuns {
+  long porosity = 0;      // Eq. (32) from the solids
+  long resistance = 0;    // steps with the porous resistance Eq. (6)-(12) in the predictor
+  long piezo_head = 0;    // Eq. (56)-(57)
+  long grains = 0;        // the unresolved coupling, Eq. (38)-(45)
+  long moving_walls = 0;  // the resolved coupling: added mass, wall forces
+  long turbulence = 0;    // the Smagorinsky eddy viscosity of Eq. (5)
+  long level_control = 0; // level zones
+};
+
 struct StageTimes {
   double neighbours = 0.0, density = 0.0, predictor = 0.0, assembly = 0.0, solve = 0.0,
          corrector = 0.0;
@@ -192,6 +204,7 @@ public:
   // Sums and maxima over all ranks in a decomposed run (collective there).
   Diagnostics diagnostics() const;
   const StageTimes &stage_times() const { return times_; }
+  const EffectRuns &effect_runs() const { return effect_runs_; }
   double time() const { return time_; }
   long steps() const { return steps_; }
   const StepReport &last_step() const { return last_; }
@@ -324,6 +337,7 @@ private:
   mutable Diagnostics diagnostics_; // of step diagnostics_step_
   mutable long diagnostics_step_ = -1;
   StageTimes times_;
+  EffectRuns effect_runs_;
 };
 
 } // namespace isph
