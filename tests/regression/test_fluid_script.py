@@ -58,7 +58,7 @@ def thermo_lines(log):
             inside = True
         elif line.startswith("Loop time"):
             inside = False
-        if inside and not line.startswith("fix isph/fluid timing"):  # wall-clock figures
+        if inside and not line.startswith("fix isph/fluid"):  # its timing and effects lines
             lines.append(line)
     return lines
 
