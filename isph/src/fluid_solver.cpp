@@ -38,6 +38,28 @@ namespace isph {
 
 namespace {
 
+// Disjoint sets over particle indices (union by smaller root, path halving): the connected
+// groups of water in the serial PPE (floating groups) and in the free-surface test (small
+// interior clusters).
+class DisjointSets {
+public:
+  explicit DisjointSets(std::size_t n) : parent_(n) {
+    for (std::size_t i = 0; i < n; ++i) parent_[i] = static_cast<std::uint32_t>(i);
+  }
+  std::uint32_t root(std::uint32_t i) {
+    while (parent_[i] != i) i = parent_[i] = parent_[parent_[i]];
+    return i;
+  }
+  std::uint32_t root(std::size_t i) { return root(static_cast<std::uint32_t>(i)); }
+  void join(std::size_t i, std::size_t j) {
+    const auto a = root(i), b = root(j);
+    if (a != b) parent_[std::max(a, b)] = std::min(a, b);
+  }
+
+private:
+  std::vector<std::uint32_t> parent_;
+};
+
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -726,26 +748,19 @@ void FluidSolver::detect_free_surface() {
     mark_small_clusters_across_ranks(smallest);
     return;
   }
-  std::vector<std::uint32_t> parent(n);
-  for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
-  const auto root = [&parent](std::uint32_t i) {
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-  };
+  DisjointSets clusters(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (!interior(i)) continue;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
-      if (!interior(j) || (variable && norm(nb.r_ij(i, j)) >= 2.0 * nb.h(i, j))) continue;
-      const auto a = root(static_cast<std::uint32_t>(i)), b = root(j);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+      if (interior(j) && (!variable || norm(nb.r_ij(i, j)) < 2.0 * nb.h(i, j))) clusters.join(i, j);
     }
   }
   std::vector<std::uint32_t> members(n, 0);
   for (std::size_t i = 0; i < n; ++i)
-    if (interior(i)) ++members[root(static_cast<std::uint32_t>(i))];
+    if (interior(i)) ++members[clusters.root(i)];
   for (std::size_t i = 0; i < n; ++i)
-    if (interior(i) && members[root(static_cast<std::uint32_t>(i))] < smallest) surface[i] = 1;
+    if (interior(i) && members[clusters.root(i)] < smallest) surface[i] = 1;
 }
 
 // Decomposed runs: the small interior clusters of detect_free_surface() as the connected
@@ -831,16 +846,11 @@ void FluidSolver::predict(double dt) {
         // nu_f + (nu_T,i + nu_T,j) / 2 inside the sum of Eq. (21), the SPH form of
         // div((nu_f + nu_T) grad v_D), which conserves momentum pair by pair. A wall neighbour
         // takes i's nu_T.
-        const Vec3 v_i = v[i];
-        Vec3 sum;
-        for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
-          const auto j = nb.list[k];
-          const Vec3 r = nb.r_ij(i, j);
+        const auto pair_viscosity = [&](std::size_t j) {
           const double nu_t = 0.5 * (eddy_viscosity_[i] + (is_wall(kind[j]) ? eddy_viscosity_[i] : eddy_viscosity_[j]));
-          sum += (value(j) - v_i) * (laplacian_volume_coefficient(nb, i, j, r, nb.mass(i, j) / density(j)) *
-                                     effective_viscosity(s.viscosity, nu_t, eps));
-        }
-        acceleration += sum;
+          return effective_viscosity(s.viscosity, nu_t, eps);
+        };
+        acceleration += laplacian_volume<Vec3>(nb, i, density, value, pair_viscosity);
       }
     }
     if (grains) {
@@ -955,12 +965,7 @@ void FluidSolver::assemble_ppe(double dt) {
     }
     number_unknowns_across_ranks(is_unknown, anchored);
   } else {
-    std::vector<std::uint32_t> parent(n);
-    for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
-    auto root = [&parent](std::uint32_t i) {
-      while (parent[i] != i) i = parent[i] = parent[parent[i]];
-      return i;
-    };
+    DisjointSets groups(n);
     std::vector<std::uint8_t> anchored(n, 0);
     for (std::size_t i = 0; i < n; ++i) {
       if (!unknown(i)) continue;
@@ -968,16 +973,15 @@ void FluidSolver::assemble_ppe(double dt) {
         const auto j = neighbours_[k];
         if (kind[j] != Kind::fluid) continue;
         if (!unknown(j)) { anchored[i] = 1; continue; }
-        const auto a = root(static_cast<std::uint32_t>(i)), b = root(j);
-        if (a != b) parent[std::max(a, b)] = std::min(a, b);
+        groups.join(i, j);
       }
     }
     for (std::size_t i = 0; i < n; ++i)
-      if (unknown(i) && anchored[i]) anchored[root(static_cast<std::uint32_t>(i))] = 1;
+      if (unknown(i) && anchored[i]) anchored[groups.root(i)] = 1;
     std::vector<int> group_of_root(n, -1);
     for (std::size_t i = 0; i < n; ++i) {
       if (!unknown(i)) continue;
-      const auto r = root(static_cast<std::uint32_t>(i));
+      const auto r = groups.root(i);
       ppe_row_[i] = static_cast<int>(ppe_particle_.size());
       ppe_particle_.push_back(i);
       if (!anchored[r]) {

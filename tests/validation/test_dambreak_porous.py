@@ -42,9 +42,7 @@ def liu_run(isphdem_module, tmp_path_factory):
     return get
 
 
-@pytest.mark.full
-def test_profiles_with_ergun_beta(liu_run):
-    s = liu_run(1.75, 0.01)
+def assert_profiles_within_bound(s):
     assert s["finished"]
     # 1.2 cm: the bound (the digitised profiles scatter by ~0.5 cm about a smooth line).
     for t in CHECKED:
@@ -52,14 +50,16 @@ def test_profiles_with_ergun_beta(liu_run):
 
 
 @pytest.mark.full
+def test_profiles_with_ergun_beta(liu_run):
+    assert_profiles_within_bound(liu_run(1.75, 0.01))
+
+
+@pytest.mark.full
 @pytest.mark.xfail(strict=True, reason="beta = 0.5 (the paper's calibration) lets the reservoir "
                    "drain too fast here: RMS 2.8 cm at 0.4 s, and a droplet shot up the wall stops "
                    "the run at 0.83 s (README of the case)")
 def test_profiles_with_calibrated_beta(liu_run):
-    s = liu_run(0.5, 0.01)
-    assert s["finished"]
-    for t in CHECKED:
-        assert s["rms_cm"][t] < 1.2, t
+    assert_profiles_within_bound(liu_run(0.5, 0.01))
 
 
 @pytest.mark.full

@@ -237,15 +237,20 @@ inline double laplacian_volume_coefficient(const Neighbourhood &nb, std::size_t 
   return 2.0 * volume_j * r2 * nb.gradient_factor(i, j, std::sqrt(r2)) / (r2 + nb.eta2);
 }
 
-// sum_j coefficient_ij (phi_j - phi_i)
+// sum_j coefficient_ij (phi_j - phi_i); with `weight`, sum_j weight(j) coefficient_ij (phi_j - phi_i)
+// (a pair coefficient such as a viscosity that varies between particles).
 template <class T, class Density, class Value>
 T laplacian_volume(const Neighbourhood &nb, std::size_t i, Density density, Value value) {
+  return laplacian_volume<T>(nb, i, density, value, [](std::size_t) { return 1.0; });
+}
+template <class T, class Density, class Value, class Weight>
+T laplacian_volume(const Neighbourhood &nb, std::size_t i, Density density, Value value, Weight weight) {
   const T phi_i = value(i);
   T sum{};
   for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
     const auto j = nb.list[k];
     const Vec3 r = nb.r_ij(i, j);
-    sum += (value(j) - phi_i) * laplacian_volume_coefficient(nb, i, j, r, nb.mass(i, j) / density(j));
+    sum += (value(j) - phi_i) * (laplacian_volume_coefficient(nb, i, j, r, nb.mass(i, j) / density(j)) * weight(j));
   }
   return sum;
 }
