@@ -1,4 +1,5 @@
 #include "fix_isph_fluid.h"
+#include "fix_isph_porous.h"
 #include "fluid_decomposition.h"
 
 #include "isph/checkpoint.h"
@@ -162,8 +163,6 @@ void FixIsphFluid::choose_parallel_mode() {
   if (!couplers_.empty()) why = "coupling not yet decomposed";
   else if (!porous_zones_.empty()) why = "porous zones (keyword 'porous') not yet decomposed";
   else if (!s.levels.empty()) why = "level control (keyword 'level') not yet decomposed";
-  else if (!sensors_.empty())
-    why = "sensors (keywords 'probe', 'piezometer', 'wave_gauge', 'outflow') not yet decomposed";
   else if (checkpoint_every_ > 0 || !restart_path_.empty())
     why = "checkpoints (keywords 'checkpoint', 'restart') not yet decomposed";
   else if (std::find(names.begin(), names.end(), s.ppe_solver) == names.end())
@@ -506,7 +505,11 @@ void FixIsphFluid::report_settings() {
     out << "  turbulence: Smagorinsky eddy viscosity in Eq. (5), nu_T = (Cs r0)^2 |S|, Cs " << s.smagorinsky
         << (s.viscosity > 0.0 ? "" : " (inactive: nu = 0 turns the viscous term off)") << "\n";
   // The other effects, each once: the coupling fixes (in the order they joined) and level control.
-  for (const auto *c : couplers_) out << "  " << c->effect() << "\n";
+  for (const auto *c : couplers_) {
+    out << "  " << c->effect();
+    if (dynamic_cast<const FixIsphPorous *>(c)) out << ", alpha " << s.alpha << ", beta " << s.beta;
+    out << "\n";
+  }
   for (const auto &zone : s.levels)
     out << "  level control: water between " << zone.lo << " and " << zone.hi << " held at " << zone.level
         << (zone.rate != 0.0 ? " rising at " + std::to_string(zone.rate) + " to " + std::to_string(zone.level_max) : std::string())
@@ -911,7 +914,12 @@ const std::vector<double> &FixIsphFluid::sensor_values() {
 // The CSV of 'probe_output': a header, then one row per N fluid steps. A restarted run keeps
 // the rows up to its DEM step and drops those a stopped run wrote past its checkpoint.
 void FixIsphFluid::start_probe_file() {
-  if (probe_every_ == 0 || comm->me != 0) return;
+  if (probe_every_ == 0) return;
+  if (comm->me == 0) write_probe_header();
+  if (!solver_->restored()) write_probe_row();
+}
+
+void FixIsphFluid::write_probe_header() {
   std::vector<std::string> kept;
   if (solver_->restored()) {
     std::ifstream old(probe_file_);
@@ -929,15 +937,13 @@ void FixIsphFluid::start_probe_file() {
     file << "\n";
   }
   for (const auto &line : kept) file << line << "\n";
-  if (!solver_->restored()) {
-    file.close();
-    write_probe_row();
-  }
 }
 
+// Collective: a decomposed fluid's sensors are sums over the ranks; rank 0 writes the row.
 void FixIsphFluid::write_probe_row() {
-  if (probe_every_ == 0 || comm->me != 0) return; // the fluid is whole on rank 0
+  if (probe_every_ == 0) return;
   const auto &values = sensor_values();
+  if (comm->me != 0) return;
   std::ofstream file(probe_file_, std::ios::app);
   char cell[32];
   file << update->ntimestep;

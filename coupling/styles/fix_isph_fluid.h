@@ -88,6 +88,7 @@ private:
   std::string probe_file_;
   const std::vector<double> &sensor_values();
   void start_probe_file();
+  void write_probe_header();
   void write_probe_row();
   int progress_every_ = 0;      // print a progress line every N fluid steps; 0: none
   int checkpoint_every_ = 0;    // in fluid steps; 0: no checkpoints

@@ -114,23 +114,33 @@ run 200
 
 
 def test_sensor_file_is_the_same_on_two_ranks(tmp_path):
-    # The fluid is whole on every rank; rank 0 writes the CSV.
+    # At 2 ranks the fluid is decomposed (each rank owns half the particles) and every sensor is
+    # a sum over the ranks; rank 0 writes the CSV.
     text = HEAD + """region box block 0 0.1 0 0.12 -0.5 0.5
 create_box 1 box
 mass 1 1.0
 region water block 0 0.05 0 0.1 -0.5 0.5
 timestep 5e-4
 fix water all isph/fluid spacing 0.0025 rho 1000 nu 1e-6 gravity 0 -9.81 0 fill water &
-    wall xlo xhi ylo piezometer 0.02 0.02 0 wave_gauge 0.03 outflow 0.05 &
+    wall xlo xhi ylo piezometer 0.02 0.02 0 wave_gauge 0.03 outflow 0.05 probe 0.06 0.01 0 &
     probe_output every 10 file s.csv
 run 60
 """
-    files = {}
+    tables = {}
     for ranks in (1, 2):
         cwd = tmp_path / f"np{ranks}"
         cwd.mkdir()
         (cwd / "in.s").write_text(text)
         run_script(ISPHDEM, cwd / "in.s", cwd, np=ranks)
-        files[ranks] = (cwd / "s.csv").read_text()
-    assert len(files[1].splitlines()) == 1 + 7
-    assert files[1] == files[2]
+        tables[ranks] = rows(cwd / "s.csv")
+    assert "fluid decomposed over 2 ranks" in (tmp_path / "np2" / "log.run").read_text()
+    one, two = tables[1], tables[2]
+    assert len(one) == 7 and [r["step"] for r in one] == [r["step"] for r in two]
+    for column in list(one[0])[2:]:
+        a = np.array([float(r[column]) for r in one])
+        b = np.array([float(r[column]) for r in two])
+        # The runs differ only by the order of the sums and the CG iterates (relative residual
+        # 1e-8): 1e-6 of each column's scale is far above that and far below any physical change.
+        scale = np.abs(a).max()
+        print(f"{column}: max |np2 - np1| = {np.abs(a - b).max():.3e} (scale {scale:.3e})")
+        assert np.abs(a - b).max() <= 1e-6 * scale, column
