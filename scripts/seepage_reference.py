@@ -111,8 +111,20 @@ class Solution:
         return (self.head_at(points) - g["h_harbour"]) / (g["h_sea"] - g["h_harbour"])
 
 
-def solve(geometry, dx):
-    """Steady head in the mound on a grid of spacing dx; returns a Solution."""
+def seepage_conductivity(resistance, gradient):
+    """K(|grad H|) of the resistance law g |grad H| = a U + b U^2 (Eq. (6)-(8)), U the Darcy
+    speed: U = K |grad H| with K = 2 g / (a + sqrt(a^2 + 4 b g |grad H|)); resistance = (a, b, g)."""
+    a, b, g = resistance
+    return 2.0 * g / (a + np.sqrt(a * a + 4.0 * b * g * gradient))
+
+
+def solve(geometry, dx, resistance=None, tol=1e-10, max_iterations=200):
+    """Steady head in the mound on a grid of spacing dx; returns a Solution.
+
+    resistance None: Darcy (Laplace, K drops out). resistance (a, b, g): the Forchheimer law
+    g |grad H| = a U + b U^2, so div(K(|grad H|) grad H) = 0, solved by Picard iteration on the
+    cells' conductivity (faces: the harmonic mean of their two cells) until the head changes by
+    less than tol (h_sea - h_harbour) between two iterations."""
     g = check_geometry(geometry)
     planes = half_planes(g)
     nx = int(np.ceil((g["x3"] - g["x0"]) / dx - 1e-9))
@@ -145,35 +157,74 @@ def solve(geometry, dx):
         kind[bnd] = np.where((line[bnd] == 0) | under_caisson[bnd], NOFLOW, DIRICHLET)
         hb = np.where(xc < x_mid, g["h_sea"], g["h_harbour"])
         faces.append((kind, nb, np.where(kind == INTERIOR, 1.0, theta), hb))
-    # assemble sum_faces w (H_c - H_other) = 0 with w = 1 (interior), 1/theta (Dirichlet)
-    diag, rhs, rows, cols = np.zeros(n), np.zeros(n), [], []
-    for kind, nb, theta, hb in faces:
-        w = np.where(kind == NOFLOW, 0.0, 1.0 / theta)
-        diag += w
-        rhs += np.where(kind == DIRICHLET, w * hb, 0.0)
-        rows.append(np.nonzero(kind == INTERIOR)[0])
-        cols.append(nb[kind == INTERIOR])
-    rows, cols = np.concatenate(rows), np.concatenate(cols)
-    A = sp.diags(diag) - sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-    h = spla.spsolve(A.tocsc(), rhs)
-    # boundary fluxes (into the mound positive) and cell gradients
+
+    def head_for(conductivity):
+        # sum_faces K_f w (H_c - H_other) = 0, w = 1 (interior), 1/theta (Dirichlet)
+        diag, rhs, rows, cols, vals = np.zeros(n), np.zeros(n), [], [], []
+        for kind, nb, theta, hb in faces:
+            other = conductivity[np.maximum(nb, 0)]
+            k_face = np.where(kind == INTERIOR, 2.0 * conductivity * other / (conductivity + other),
+                              conductivity)
+            w = np.where(kind == NOFLOW, 0.0, k_face / theta)
+            diag += w
+            rhs += np.where(kind == DIRICHLET, w * hb, 0.0)
+            rows.append(np.nonzero(kind == INTERIOR)[0])
+            cols.append(nb[kind == INTERIOR])
+            vals.append(w[kind == INTERIOR])
+        rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+        A = sp.diags(diag) - sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+        return spla.spsolve(A.tocsc(), rhs)
+
+    def gradient_of(h):
+        grad = np.zeros((2, n))
+        for axis in (0, 1):
+            ends = []  # (position, one-sided derivative) on the + and - side
+            for sign, (kind, nb, theta, hb) in zip((1, -1), faces[2 * axis:2 * axis + 2]):
+                other = np.where(kind == INTERIOR, h[np.maximum(nb, 0)], hb)
+                deriv = np.where(kind == NOFLOW, 0.0, (other - h) / (sign * theta * dx))
+                pos = sign * theta * dx * np.where(kind == NOFLOW, 1.0, 0.5)
+                ends.append((pos, deriv))
+            (pp, dp), (pm, dm) = ends
+            grad[axis] = (dm * pp - dp * pm) / (pp - pm)
+        return grad
+
+    conductivity = np.ones(n)
+    h = head_for(conductivity)
+    if resistance is not None:
+        scale = abs(g["h_sea"] - g["h_harbour"])
+        for _ in range(max_iterations):
+            grad = gradient_of(h)
+            # the geometric mean of the old and the new conductivity damps the iteration
+            target = seepage_conductivity(resistance, np.hypot(grad[0], grad[1]))
+            if np.all(conductivity == 1.0):
+                conductivity = target
+            else:
+                conductivity = np.sqrt(conductivity * target)
+            h_new = head_for(conductivity)
+            change = np.abs(h_new - h).max()
+            h = h_new
+            if change < tol * scale:
+                break
+        else:
+            raise RuntimeError(f"seepage_reference: the Forchheimer iteration did not converge in "
+                               f"{max_iterations} iterations (last change {change:.3g})")
+    # boundary fluxes (into the mound positive, per unit width) and cell gradients
     flux = np.zeros(n)
     for kind, nb, theta, hb in faces:
-        flux += np.where(kind == DIRICHLET, (hb - h) / theta, 0.0)
+        flux += np.where(kind == DIRICHLET, conductivity * (hb - h) / theta, 0.0)
     sea = xc < x_mid
     grad = np.full((2, nz, nx), np.nan)
-    for axis in (0, 1):
-        ends = []  # (position, one-sided derivative) on the + and - side
-        for sign, (kind, nb, theta, hb) in zip((1, -1), faces[2 * axis:2 * axis + 2]):
-            other = np.where(kind == INTERIOR, h[np.maximum(nb, 0)], hb)
-            deriv = np.where(kind == NOFLOW, 0.0, (other - h) / (sign * theta * dx))
-            pos = sign * theta * dx * np.where(kind == NOFLOW, 1.0, 0.5)
-            ends.append((pos, deriv))
-        (pp, dp), (pm, dm) = ends
-        grad[axis][inside] = (dm * pp - dp * pm) / (pp - pm)
+    cell_grad = gradient_of(h)
+    grad[0][inside], grad[1][inside] = cell_grad[0], cell_grad[1]
     head = np.full((nz, nx), np.nan)
     head[inside] = h
     return Solution(g, dx, x, z, head, grad, float(flux[sea].sum()), float(-flux[~sea].sum()))
+
+
+def forchheimer_coefficients(alpha, beta, nu, eps, d, g):
+    """(a, b, g) of Eq. (7)-(8): a = alpha nu (1 - eps)^2 / (eps^3 d^2), b = beta (1 - eps) /
+    (eps^3 d), in the units of nu, d and g."""
+    return (alpha * nu * (1.0 - eps) ** 2 / (eps ** 3 * d * d), beta * (1.0 - eps) / (eps ** 3 * d), g)
 
 
 def plot(sol, path):

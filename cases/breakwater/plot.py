@@ -25,12 +25,20 @@ import seepage_reference  # noqa: E402
 import stages  # noqa: E402
 
 
-def compare(out_dir, geometry, dx=0.25):
-    """(spheres dict, reference head at the spheres, head difference, geometry used)."""
+def compare(out_dir, geometry, dx=0.25, resistance=None):
+    """(spheres dict, reference head at the spheres, head difference, geometry used).
+
+    resistance None: the Darcy (Laplace) reference; a dict of the run's alpha, beta, nu, d and
+    g: the Forchheimer reference of Eq. (6)-(8) at the spheres' median porosity (water's
+    viscosity, where b U^2 is not small against a U)."""
     spheres, _ = stages.read_dump(stages.dumps(out_dir)[-1])
     geo = dict(geometry)
     geo["h_sea"], geo["h_harbour"] = stages.basin_head(isph_output.list_steps(out_dir)[-1][2], geometry)
-    solution = seepage_reference.solve(geo, dx)
+    law = None
+    if resistance is not None:
+        eps = float(np.median(spheres["f_seep[1]"]))
+        law = seepage_reference.forchheimer_coefficients(eps=eps, **resistance)
+    solution = seepage_reference.solve(geo, dx, law)
     head = spheres["f_seep[14]"]
     ref = solution.head_at(np.stack([spheres["x"], spheres["z"]], axis=1))
     return spheres, head, ref, geo
@@ -44,6 +52,10 @@ def main():
                         help="the run's log (stages 2-3; default: the log.* beside OUT_DIR)")
     parser.add_argument("--dt-dem", type=float, default=2.5e-5,
                         help="DEM step of the run (stages 2-3: dt / every; default 2.5e-5 s)")
+    parser.add_argument("--forchheimer", nargs=5, type=float, metavar=("ALPHA", "BETA", "NU", "D", "G"),
+                        help="stage 1: compare with the Forchheimer reference of Eq. (6)-(8) for the "
+                             "run's alpha, beta, nu, grain diameter and |g| (default: Darcy/Laplace, the "
+                             "linear regime of nu = 1 cm2/s)")
     args = parser.parse_args()
     import matplotlib
     matplotlib.use("Agg")
@@ -57,7 +69,11 @@ def main():
             log = logs[-1]
         plot_movable(args.out, log, geometry, args.dt_dem, plt)
         return
-    spheres, head, ref, geo = compare(args.out, geometry)
+    resistance = None
+    if args.forchheimer:
+        alpha, beta, nu, d, g = args.forchheimer
+        resistance = dict(alpha=alpha, beta=beta, nu=nu, d=d, g=g)
+    spheres, head, ref, geo = compare(args.out, geometry, resistance=resistance)
     dh = geo["h_sea"] - geo["h_harbour"]
     ok = np.isfinite(ref)
     err = np.abs(head - ref)[ok] / dh

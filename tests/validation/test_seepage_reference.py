@@ -38,6 +38,48 @@ def test_rectangular_block_is_linear_in_x():
     assert s.head.shape == (9, 14) and s.inside.sum() == 8 * 13  # centres strictly inside
 
 
+def test_forchheimer_block_carries_the_resistance_law_flux():
+    # The block of the test above with g i = a U + b U^2 (Eq. (6)-(8)): the flow is still uniform,
+    # so the head stays linear in x, and the flux is the wet height times the law's Darcy speed
+    # U = (-a + sqrt(a^2 + 4 b g i)) / (2 b) at i = (hs - hh) / W. a, b of 0.5 cm spheres at
+    # eps 0.476 in water (cgs), where b U^2 is ~6 x a U: the iteration is well away from linear.
+    W, T, hs, hh = 3.3, 2.1, 5.0, 3.0
+    g = dict(x0=0.0, x1=0.0, x2=W, x3=W, Hm=T, xc0=0.0, xc1=W, h_sea=hs, h_harbour=hh)
+    a, b, grav = sr.forchheimer_coefficients(150.0, 1.75, 0.01, 1 - math.pi / 6, 0.5, 981.0)
+    s = sr.solve(g, 0.25, (a, b, grav))
+    i = (hs - hh) / W
+    U = (-a + math.sqrt(a * a + 4 * b * grav * i)) / (2 * b)
+    wet = s.inside[:, 0].sum() * s.dx
+    err = np.nanmax(np.abs(s.head - (hs + (hh - hs) * s.x / W)[None, :])) / (hs - hh)
+    flux_err = abs(s.flux_sea / (wet * U) - 1)
+    print(f"Forchheimer block: U = {U:.4f}, b U / a = {b * U / a:.2f}, head error {err:.1e}, "
+          f"flux error {flux_err:.1e}")
+    assert b * U / a > 3
+    # 1e-8: uniform conductivity makes the linear field exact; what is left is the Picard
+    # iteration's stopping test (1e-10 of the head difference) and round-off.
+    assert err < 1e-8 and flux_err < 1e-8
+    assert abs(s.flux_sea - s.flux_harbour) < 1e-8 * s.flux_sea
+
+
+def test_forchheimer_mound_is_conservative_and_differs_from_laplace():
+    # On the breakwater mound the conductivity varies (fast under the caisson's edges), so the
+    # head differs from Laplace's; the iteration converges and conserves the flux; with b -> 0
+    # it is Laplace's solution scaled by K = g / a.
+    g = json.loads(GEOMETRY.read_text())
+    laplace = sr.solve(g, 0.5)
+    a, b, grav = sr.forchheimer_coefficients(150.0, 1.75, 0.01, 1 - math.pi / 6, 0.5, 981.0)
+    forch = sr.solve(g, 0.5, (a, b, grav))
+    linear = sr.solve(g, 0.5, (a, 1e-12, grav))
+    dh = g["h_sea"] - g["h_harbour"]
+    diff = np.nanmax(np.abs(forch.head - laplace.head)) / dh
+    print(f"Forchheimer mound: max |H - H_Laplace| = {diff:.3f} dh, flux {forch.flux_sea:.4g} "
+          f"in / {forch.flux_harbour:.4g} out")
+    assert abs(forch.flux_sea - forch.flux_harbour) < 1e-6 * forch.flux_sea
+    assert diff > 0.005  # the non-linear law moves the head by more than the grid's error
+    assert np.nanmax(np.abs(linear.head - laplace.head)) < 1e-6 * dh
+    assert abs(linear.flux_sea / (laplace.flux_sea * grav / a) - 1) < 1e-6
+
+
 def base_head_finite_depth(x, b, T):
     """h_t on a flat impermeable base |x| < b on a permeable layer of depth T with an
     impermeable bed, infinite in x, water level difference across the base (sea on the side
