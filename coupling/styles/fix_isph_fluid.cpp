@@ -160,7 +160,6 @@ void FixIsphFluid::choose_parallel_mode() {
   const auto names = isph::distributed_pressure_solver_names();
   std::string &why = replicated_reason_;
   if (!couplers_.empty()) why = "coupling not yet decomposed";
-  else if (!porous_zones_.empty()) why = "porous zones (keyword 'porous') not yet decomposed";
   else if (!s.levels.empty()) why = "level control (keyword 'level') not yet decomposed";
   else if (!sensors_.empty())
     why = "sensors (keywords 'probe', 'piezometer', 'wave_gauge', 'outflow') not yet decomposed";

@@ -404,7 +404,9 @@ void FluidSolver::compute_porosity() {
     solid_radius_ = radius;
     solids_moved_ = false;
   }
-  const std::size_t n = particles_.size();
+  // Decomposed runs: the owned particles (every rank holds all the fixed zones' solids), then
+  // their ghosts (the walls' average reads ghost water; the later sums read the medium there).
+  const std::size_t n = owned();
   const bool grains = has_grains();
   if (grains) {
     solid_weight_.assign(n, 0.0);
@@ -437,6 +439,7 @@ void FluidSolver::compute_porosity() {
       solid_velocity_[i] = solid > 0.0 ? velocity / solid : Vec3();
     }
   }
+  if (decomposition_) decomposition_->update_ghosts(particles_.porosity, particles_.grain_diameter);
   // A wall particle stands in for the medium next to it: the kernel average of its water
   // neighbours' porosity (see Neighbourhood::mass).
 #pragma omp parallel for schedule(static)
@@ -452,6 +455,7 @@ void FluidSolver::compute_porosity() {
     }
     particles_.porosity[w] = weight > 0.0 ? sum / weight : 1.0;
   }
+  if (decomposition_) decomposition_->update_ghosts(particles_.porosity);
   medium_porosity_ = particles_.porosity;
 }
 
@@ -466,10 +470,13 @@ void FluidSolver::prepare() {
     // Eq. (35)-(36): a lattice particle keeps the volume r0^d, so its mass is eps rho_f r0^d with
     // eps Eq. (32)'s porosity there (see operator_density).
     const double volume = settings_.particle_volume();
-    for (std::size_t i = 0; i < particles_.size(); ++i)
+    for (std::size_t i = 0; i < owned(); ++i)
       if (particles_.kind[i] == Kind::fluid)
         particles_.mass[i] = medium_porosity_[i] * settings_.density * volume;
-    build_neighbours(); // the smoothing lengths follow the new masses
+    // The smoothing lengths follow the new masses (decomposed: so do the ghosts' masses and the
+    // ghost layer's reach).
+    if (decomposition_) build_ghost_layer();
+    build_neighbours();
     compute_porosity();
   }
   compute_density();
@@ -487,14 +494,14 @@ void FluidSolver::prepare() {
 void FluidSolver::compute_head() {
   ++effect_runs_.piezo_head;
   const auto &s = settings_;
-  const std::size_t n = particles_.size();
+  const std::size_t n = owned(), all = particles_.size();
   const double g = norm(s.gravity);
-  piezo_head_.assign(n, 0.0);
-  hydraulic_gradient_.assign(n, Vec3());
+  piezo_head_.assign(all, 0.0);
+  hydraulic_gradient_.assign(all, Vec3());
   if (g == 0.0) return;
   const Vec3 up = s.gravity * (-1.0 / g);
   const Vec3 &G = s.mean_pressure_gradient;
-  const bool have_gradient = pressure_gradient_.size() == n;
+  const bool have_gradient = pressure_gradient_.size() == all;
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 &x = particles_.position[i];
     piezo_head_[i] = (particles_.pressure[i] + dot(G, x)) / (s.density * g) + dot(up, x) - s.head_datum;
@@ -502,6 +509,9 @@ void FluidSolver::compute_head() {
     const Vec3 grad_p = have_gradient ? pressure_gradient_[i] : Vec3();
     hydraulic_gradient_[i] = (grad_p + G) / (s.density * g) + up;
   }
+  // Decomposed: the owners' values at the ghosts too (a wall's pressure, and so its head, is
+  // the owner's kernel average).
+  if (decomposition_) decomposition_->update_ghosts(piezo_head_, hydraulic_gradient_);
 }
 
 void FluidSolver::sort_by_cell() {
@@ -552,17 +562,34 @@ void FluidSolver::compute_smoothing() {
   }
 }
 
+// The neighbour search radius from smoothing_ (compute_smoothing first): r_e = 2 h, or with
+// variable smoothing 2 max h_i (walls keep h). Decomposed runs: over the owned particles of all
+// ranks (collective), the same on every rank and the reach of the ghost layer.
+double FluidSolver::search_radius() const {
+  double radius = settings_.support();
+  if (variable_smoothing())
+    for (std::size_t i = 0; i < owned(); ++i) radius = std::max(radius, 2.0 * smoothing_[i]);
+  return decomposition_ ? decomposition_->max(radius) : radius;
+}
+
+// Decomposed runs: the ghost layer within the search radius of the owned particles (all fields
+// current there; h_i is a function of the particle's own fields, so a ghost's is its owner's).
+// A radius wider than a sub-box (variable smoothing: up to 3.2 h) is refused on every rank by
+// build_ghosts, naming the widths.
+void FluidSolver::build_ghost_layer() {
+  if (decomposition_->has_ghosts()) decomposition_->drop_ghosts(particles_);
+  compute_smoothing();
+  decomposition_->build_ghosts(particles_, search_radius());
+}
+
 // Lists for the fluid and for the wall particles near it; walls far from water get none.
 void FluidSolver::build_neighbours() {
   compute_smoothing();
   const std::size_t n = particles_.size();
   active_.resize(n);
   for (std::size_t i = 0; i < n; ++i) active_[i] = particles_.kind[i] == Kind::fluid;
-  double radius = settings_.support();
-  if (variable_smoothing())
-    for (double h : smoothing_) radius = std::max(radius, 2.0 * h);
   if (!decomposition_) {
-    neighbours_.build(particles_.position, settings_.box, radius, grid_lo_, grid_hi_, &active_);
+    neighbours_.build(particles_.position, settings_.box, search_radius(), grid_lo_, grid_hi_, &active_);
     return;
   }
   // Over owned + ghosts: every axis bounded (the ghosts are the periodic images), the grid grown
@@ -577,7 +604,8 @@ void FluidSolver::build_neighbours() {
       lo[a] -= decomposition_->cutoff();
       hi[a] += decomposition_->cutoff();
     }
-  neighbours_.build(particles_.position, bounded, radius, lo, hi, &active_);
+  // The ghost layer's reach: the serial radius, reduced over the ranks.
+  neighbours_.build(particles_.position, bounded, decomposition_->cutoff(), lo, hi, &active_);
 }
 
 // Stage 0 of a step: decomposed runs send the particles that left this rank's region to their
@@ -589,7 +617,7 @@ void FluidSolver::exchange_particles() {
     sort_by_cell();
     locate_moving_walls();
   }
-  if (decomposition_) decomposition_->build_ghosts(particles_, settings_.support());
+  if (decomposition_) build_ghost_layer();
 }
 
 void FluidSolver::decompose(Decomposition decomposition) {
@@ -599,7 +627,6 @@ void FluidSolver::decompose(Decomposition decomposition) {
   };
   refuse(decomposition_ != nullptr, "the fluid is decomposed already");
   refuse(prepared_ || steps_ > 0, "decompose() must come before the first step");
-  refuse(porous(), "porous zones (keyword 'porous')");
   refuse(has_grains(), "grains (fix isph/porous)");
   refuse(!wall_blocks_.empty(), "moving walls (fix isph/wall)");
   refuse(!settings_.levels.empty(), "level control (keyword 'level')");
@@ -624,7 +651,7 @@ void FluidSolver::decompose(Decomposition decomposition) {
 void FluidSolver::update_neighbours_and_density() {
   if (decomposition_) { // the ghost layer at the current positions
     decomposition_->migrate(particles_);
-    decomposition_->build_ghosts(particles_, settings_.support());
+    build_ghost_layer();
   }
   if (!prepared_) { prepare(); return; }
   build_neighbours();

@@ -127,9 +127,10 @@ public:
   // kernel support and solves the PPE over global rows with the distributed backend of
   // settings().ppe_solver. Call on every rank after the scene is built (fill, walls, solids),
   // identically on all, before the first step. Without it the solver is serial: every rank
-  // that runs one holds and computes the whole fluid. Collective. Throws std::invalid_argument,
-  // on all ranks, for what is not decomposed yet (grains, moving walls, porous zones, level
-  // control), a 2-d fluid split along z, or a PPE solver with no distributed backend.
+  // that runs one holds and computes the whole fluid. Fixed porous zones (add_porous_zone) stay
+  // on every rank. Collective. Throws std::invalid_argument, on all ranks, for what is not
+  // decomposed yet (grains, moving walls, level control), a 2-d fluid split along z, or a PPE
+  // solver with no distributed backend.
   void decompose(Decomposition decomposition);
   bool decomposed() const { return decomposition_ != nullptr; }
   const Decomposition *decomposition() const { return decomposition_.get(); }
@@ -266,6 +267,8 @@ private:
   bool variable_smoothing() const;
   double own_W(std::size_t i, double r) const;
   void compute_smoothing();
+  double search_radius() const;
+  void build_ghost_layer();
   double measure_level(const LevelZone &zone, std::vector<std::size_t> *members) const;
   void control_levels();
 

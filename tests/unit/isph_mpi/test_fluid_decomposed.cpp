@@ -58,6 +58,7 @@ struct Row {
   std::int64_t id;
   double x, y, p;
   std::uint8_t kind;
+  double eps, head; // porosity Eq. (32), piezo head Eq. (56) (porous scenes; else 1, 0)
 };
 
 // The owned particles of every rank (a serial solver's own), sorted by id.
@@ -66,7 +67,8 @@ std::vector<Row> gathered(const isph::FluidSolver &fluid) {
   std::vector<Row> mine;
   for (std::size_t i = 0; i < fluid.owned(); ++i)
     mine.push_back({p.id[i], p.position[i].x, p.position[i].y, p.pressure[i],
-                    static_cast<std::uint8_t>(p.kind[i])});
+                    static_cast<std::uint8_t>(p.kind[i]), p.porosity[i],
+                    fluid.porous() ? fluid.piezo_head()[i] : 0.0});
   auto all = fluid.decomposed() ? all_gather(mine) : mine;
   std::sort(all.begin(), all.end(), [](const Row &a, const Row &b) { return a.id < b.id; });
   return all;
@@ -184,6 +186,86 @@ TEST(FluidDecomposed, ClosedTankFloatingGroupMatchesSerial) {
   EXPECT_EQ(lowest, 0.0);             // the pinned level
   EXPECT_NEAR(highest, scale, 0.1 * scale); // hydrostatic to the floor
 }
+
+// A dam break onto a fixed porous layer (keyword 'porous'): the column, 40 x 40 particles
+// (0.16 m wide, H = 0.16 m: the sub-boxes of 2 and 4 ranks cut it from the first step), stands on a layer of porosity 0.45 and d50 1 cm that covers the
+// floor 0.04 m deep, filled with water under the column and dry beyond it. The water sinks into
+// the dry layer and runs over it: the porosity Eq. (32) from the zone's solids, the apparent
+// masses, the resistance and, as water from open water enters the layer and its apparent volume
+// swells, variable smoothing lengths h_i (lists and ghosts reach 2 max h_i over the ranks). 200
+// steps of 0.2 ms against the serial solver. The tolerances follow from the PPE's as for the
+// dam break above: a relative residual of 1e-8 and a condition number ~(H / r0)^2 = 1600 (times
+// the ratio ~3 of the resistance factors beta inside and outside the layer) bound the pressure
+// difference of a step by ~5e-5 rho g H, 1 % leaves a margin of 200; the positions follow as
+// there. The porosity and the piezo head at the owned particles must agree too.
+// Measured (r0 units, rho g H units): see the "[ measured ]" line.
+void compare_porous_with_serial(const std::string &backend) {
+  const int steps = 200;
+  const double H_water = 0.16, layer = 0.04, column = 0.16;
+  auto s = dam_break_settings(backend);
+  isph::FluidSolver serial(s), decomposed(s);
+  for (auto *fluid : {&serial, &decomposed}) {
+    fluid->fill([&](const Vec3 &r) { return r.x < column && r.y < H_water; });
+    fluid->add_porous_zone([&](const Vec3 &r) { return r.y < layer; }, 0.45, 0.01);
+    fluid->build_walls();
+  }
+  ASSERT_TRUE(decomposed.settings().smoothing_follows_volume);
+  const std::size_t total = serial.particles().size();
+  decomposed.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, s.box));
+  serial.update_neighbours_and_density();
+  decomposed.update_neighbours_and_density();
+  std::vector<int> water_here{0};
+  for (std::size_t i = 0; i < decomposed.owned(); ++i) water_here[0] += decomposed.particles().kind[i] == isph::Kind::fluid;
+  for (int count : all_gather(water_here)) EXPECT_GT(count, 0); // every rank holds water
+  int iterations_serial = 0, iterations_decomposed = 0;
+  double widest = 0.0; // the largest search radius 2 max h_i of the run, in r_e = 2 h
+  for (int k = 0; k < steps; ++k) {
+    iterations_serial += serial.step(dt).ppe.iterations;
+    const auto report = decomposed.step(dt);
+    iterations_decomposed += report.ppe.iterations;
+    ASSERT_TRUE(report.ppe.converged) << "step " << k + 1;
+    widest = std::max(widest, decomposed.decomposition()->cutoff() / s.support());
+  }
+  const auto a = gathered(serial), b = gathered(decomposed);
+  ASSERT_TRUE(ids_unique_and_complete(a, total));
+  ASSERT_TRUE(ids_unique_and_complete(b, total)) << b.size() << " particles for " << total;
+  const double scale = rho * g * H_water;
+  double dx = 0.0, dp = 0.0, deps = 0.0, dhead = 0.0, lowest_eps = 1.0, deepest = 1.0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].kind, b[k].kind);
+    dx = std::max(dx, std::hypot(a[k].x - b[k].x, a[k].y - b[k].y));
+    deps = std::max(deps, std::abs(a[k].eps - b[k].eps));
+    lowest_eps = std::min(lowest_eps, b[k].eps);
+    if (a[k].kind != 0) continue;
+    dp = std::max(dp, std::abs(a[k].p - b[k].p));
+    dhead = std::max(dhead, std::abs(a[k].head - b[k].head));
+    if (a[k].x > column + 2 * r0) deepest = std::min(deepest, a[k].y); // water beyond the column
+  }
+  const auto ds = serial.diagnostics(), dd = decomposed.diagnostics();
+  if (world_rank() == 0)
+    std::printf("[ measured ] porous dam break, %s at %d ranks vs serial, %d steps: max |dx| %.3e r0, "
+                "max |dp| %.3e rho g H, max |d eps| %.3e, max |d head| %.3e H, PPE iterations %d vs %d, "
+                "volume %.9f vs %.9f, search radius up to %.3f r_e, lowest eps %.3f, water beyond the "
+                "column down to y = %.4f m\n",
+                backend.c_str(), world_size(), steps, dx / r0, dp / scale, deps, dhead / H_water,
+                iterations_decomposed, iterations_serial, dd.volume, ds.volume, widest, lowest_eps,
+                deepest);
+  EXPECT_LT(dx, 1e-3 * r0);
+  EXPECT_LT(dp, 1e-2 * scale);
+  EXPECT_LT(deps, 1e-6);
+  EXPECT_LT(dhead, 1e-2 * H_water); // head = p / (rho g) + z: the pressure's bound
+  EXPECT_LT(lowest_eps, 0.5);       // the layer is there
+  EXPECT_LT(deepest, layer);        // water entered the dry layer
+  EXPECT_GT(widest, 1.0);           // some h_i grew: the lists reached beyond 2 h
+  EXPECT_EQ(dd.fluid_particles, ds.fluid_particles);
+  EXPECT_NEAR(dd.volume, ds.volume, 1e-6 * ds.volume);
+  EXPECT_NEAR(dd.kinetic_energy, ds.kinetic_energy, 1e-3 * ds.kinetic_energy);
+  EXPECT_NEAR(dd.max_speed, ds.max_speed, 1e-3 * ds.max_speed);
+}
+
+TEST(FluidDecomposed, PorousDamBreakMatchesSerialHypre) { compare_porous_with_serial("hypre-amg"); }
+
+TEST(FluidDecomposed, PorousDamBreakMatchesSerialJacobiCg) { compare_porous_with_serial("isph-cg"); }
 
 // What is not decomposed is refused on every rank, naming it.
 TEST(FluidDecomposed, RefusesWhatIsNotDecomposed) {
