@@ -799,21 +799,63 @@ void FluidSolver::mark_small_clusters_across_ranks(std::size_t smallest) {
   std::vector<std::int64_t> key(n, -1);
   for (std::size_t i = 0; i < n; ++i)
     if (particles_.kind[i] == Kind::fluid && !surface[i]) key[i] = particles_.id[i];
-  const ComponentLabels clusters = d.connected_components(key, std::vector<std::uint8_t>(n, 0), neighbours_);
+  // Lists within r_e (fixed smoothing, or no h_i above h): every pair of them is within its own
+  // support, and connected_components joins them all.
+  const std::vector<std::int64_t> cluster =
+      d.cutoff() > settings_.support() ? clusters_within_support(key)
+                                       : d.connected_components(key, std::vector<std::uint8_t>(n, 0), neighbours_).label;
   std::vector<std::int64_t> labels;
   for (std::size_t i = 0; i < owned_count; ++i)
-    if (key[i] >= 0) labels.push_back(clusters.label[i]);
+    if (key[i] >= 0) labels.push_back(cluster[i]);
   labels = d.union_over_ranks(std::move(labels));
   std::vector<double> members(labels.size(), 0.0);
   const auto index = [&labels](std::int64_t label) {
     return static_cast<std::size_t>(std::lower_bound(labels.begin(), labels.end(), label) - labels.begin());
   };
   for (std::size_t i = 0; i < owned_count; ++i)
-    if (key[i] >= 0) members[index(clusters.label[i])] += 1.0;
+    if (key[i] >= 0) members[index(cluster[i])] += 1.0;
   d.sum(members);
   for (std::size_t i = 0; i < owned_count; ++i)
-    if (key[i] >= 0 && members[index(clusters.label[i])] < static_cast<double>(smallest)) surface[i] = 1;
+    if (key[i] >= 0 && members[index(cluster[i])] < static_cast<double>(smallest)) surface[i] = 1;
   d.update_ghosts(surface);
+}
+
+// The small clusters with variable smoothing: the lists reach 2 max h_i, and the serial test joins
+// only the pairs within their own support 2 h_ij (a pair beyond it joined clusters that the
+// serial run keeps apart, 0.55 s into cases/dambreak_porous at r0 = 1 cm). Each particle's label:
+// the smallest id of its cluster over all ranks (-1 where key is). The clusters this rank sees
+// (union-find over the owned particles' pairs, a particle held twice one node), then their
+// smallest labels handed between owners and ghosts until no owned label changes.
+std::vector<std::int64_t> FluidSolver::clusters_within_support(const std::vector<std::int64_t> &key) const {
+  const Decomposition &d = *decomposition_;
+  const Neighbourhood nb = neighbourhood();
+  const std::size_t n = key.size(), owned_count = owned();
+  DisjointSets local(n);
+  std::vector<std::uint32_t> member;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (key[i] < 0) continue;
+    member.push_back(static_cast<std::uint32_t>(i));
+    if (i >= owned_count) continue;
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      if (key[j] >= 0 && norm(nb.r_ij(i, j)) < 2.0 * nb.h(i, j)) local.join(i, j);
+    }
+  }
+  std::sort(member.begin(), member.end(), [&key](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
+  for (std::size_t m = 1; m < member.size(); ++m)
+    if (key[member[m]] == key[member[m - 1]]) local.join(member[m], member[m - 1]);
+  std::vector<std::int64_t> label = key, smallest(n);
+  for (long long changed = 1; changed > 0; changed = d.sum(changed)) {
+    for (std::uint32_t i : member) smallest[local.root(i)] = std::numeric_limits<std::int64_t>::max();
+    for (std::uint32_t i : member) smallest[local.root(i)] = std::min(smallest[local.root(i)], label[i]);
+    changed = 0;
+    for (std::uint32_t i : member) {
+      changed += i < owned_count && label[i] != smallest[local.root(i)];
+      label[i] = smallest[local.root(i)];
+    }
+    d.update_ghosts(label);
+  }
+  return label;
 }
 
 // Predictor, Eq. (23), with the resistance Eq. (6) taken point-implicitly: with

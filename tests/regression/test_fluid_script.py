@@ -110,6 +110,46 @@ def test_fluid_scene_agrees_on_one_two_and_four_ranks(isphdem, tmp_path):
                 assert abs(x - y) <= 1e-6 * max(abs(y), 1e-12), (mine, theirs)
 
 
+def test_porous_dam_break_agrees_on_one_and_two_ranks(isphdem, tmp_path):
+    # cases/dambreak_porous (Liu et al. 1999: a column onto a porous dam, fixed porous zones and
+    # variable smoothing) at r0 = 1 cm for 0.6 s: decomposed at 2 ranks it follows the serial
+    # run to the PPE tolerance. The water enters the dam from 0.1 s; at 0.55 s a pair beyond its
+    # own support 2 h_ij joined interior clusters that the serial test keeps apart, which threw
+    # the run off by 0.5 r0 at 0.6 s (FluidSolver::clusters_within_support). Measured: 2.2e-7 r0,
+    # 1e-7 rho g H. The same run with another cell-sort interval (round-off only) differs by
+    # 1e-6 r0 at 0.6 s and 0.1 r0 at 0.8 s: the splash amplifies any difference, hence 0.6 s.
+    case = ROOT / "cases" / "dambreak_porous" / "in.dambreak_porous"
+    r0, rho_g_H = 1.0, 1.0 * 981 * 24.0  # cgs, the column's height
+    logs, outputs = {}, {}
+    for np in (1, 2):
+        cwd = tmp_path / f"np{np}"
+        cwd.mkdir()
+        run_script(isphdem, case, cwd, np=np,
+                   variables={"r0": r0, "dt": 4e-4, "t_end": 0.6, "out": "out"})
+        logs[np] = thermo_lines(cwd / "log.run")
+        outputs[np] = last_output(cwd / "out")
+        if np > 1:
+            assert f"parallel: fluid decomposed over {np} ranks" in (cwd / "log.run").read_text(errors="replace")
+    a, b = outputs[1], outputs[2]
+    assert b["step"] == a["step"] == 1500
+    assert (a["id"] == b["id"]).all() and (a["kind"] == b["kind"]).all()
+    fluid = a["kind"] == 0
+    assert a["porosity"][fluid].min() < 0.5  # water inside the dam
+    dx = abs(a["position"] - b["position"]).max()
+    dp = abs(a["pressure"][fluid] - b["pressure"][fluid]).max()
+    print(f"porous dam break, np 2 against np 1 at step 1500: max |dx| {dx / r0:.3e} r0, "
+          f"max |dp| {dp / rho_g_H:.3e} rho g H")
+    assert dx < 1e-3 * r0
+    assert dp < 1e-2 * rho_g_H
+    assert (a["free_surface"] == b["free_surface"]).all()
+    assert len(logs[2]) == len(logs[1]) > 3
+    for mine, theirs in zip(logs[2][1:], logs[1][1:]):  # after the header
+        x, y = [float(v) for v in mine.split()], [float(v) for v in theirs.split()]
+        assert x[:3] == y[:3]  # step, time, fluid particles
+        assert abs(x[3] - y[3]) <= 1e-6 * y[3], (mine, theirs)  # volume
+        assert abs(x[4] - y[4]) <= 1e-3 * max(y[4], 1e-9), (mine, theirs)  # max speed
+
+
 def test_progress_globals_report_rate_and_time_left(isphdem, tmp_path):
     script = tmp_path / "in.test"
     script.write_text(BOX + f"fix water all isph/fluid {GOOD}\n"

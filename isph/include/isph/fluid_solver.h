@@ -244,6 +244,7 @@ private:
   void compute_density();
   void detect_free_surface();
   void mark_small_clusters_across_ranks(std::size_t smallest);
+  std::vector<std::int64_t> clusters_within_support(const std::vector<std::int64_t> &key) const;
   void predict(double dt);
   template <class WallValue> void compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall_value);
   void extrapolate_wall_velocity(const Neighbourhood &nb);

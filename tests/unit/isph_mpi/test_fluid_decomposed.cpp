@@ -198,7 +198,9 @@ TEST(FluidDecomposed, ClosedTankFloatingGroupMatchesSerial) {
 // the ratio ~3 of the resistance factors beta inside and outside the layer) bound the pressure
 // difference of a step by ~5e-5 rho g H, 1 % leaves a margin of 200; the positions follow as
 // there. The porosity and the piezo head at the owned particles must agree too.
-// Measured (r0 units, rho g H units): see the "[ measured ]" line.
+// Measured (r0 units, rho g H units): hypre-amg at 2 / 4 ranks 4.4e-11 / 3.9e-11 in position,
+// 4.1e-10 / 4.3e-10 in pressure; isph-cg 9e-14 / 4e-13 and 3e-14 / 1e-13; 2 max h_i reached
+// 1.35 r_e.
 void compare_porous_with_serial(const std::string &backend) {
   const int steps = 200;
   const double H_water = 0.16, layer = 0.04, column = 0.16;
