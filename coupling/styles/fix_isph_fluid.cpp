@@ -540,7 +540,7 @@ void FixIsphFluid::report_settings() {
       << s.ppe.max_iterations << "\n";
   if (const isph::Decomposition *d = solver_->decomposition())
     out << "  parallel: fluid decomposed over " << d->ranks() << " ranks (LIGGGHTS's sub-domains, "
-        << d->grid()[0] << " x " << d->grid()[1] << " x " << d->grid()[2] << "), ghosts within r_e\n";
+        << d->grid()[0] << " x " << d->grid()[1] << " x " << d->grid()[2] << "), ghosts within the kernel support\n";
   else if (!replicated_reason_.empty())
     out << "  parallel: fluid replicated on every rank: " << replicated_reason_ << "\n";
   out

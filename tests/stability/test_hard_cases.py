@@ -123,6 +123,8 @@ def test_bed_of_piped_spheres_driven_up(piped_bed):
 
 @pytest.mark.xfail(strict=True, reason="the water's apparent volume dips by 4.7 % while the bed "
                    "moves at ~60 cm/s (it recovers to -0.2 % at rest): the PPE source has no "
-                   "d(eps)/dt (Eq. (3) assumes the porosity steady within a step)")
+                   "d(eps)/dt (Eq. (3) assumes the porosity steady within a step); adding it "
+                   "explicitly (from the grains' velocities) makes the coupling unstable by the "
+                   "added-mass effect (README, 'Open')")
 def test_bed_of_piped_spheres_keeps_the_water_volume(piped_bed):
     check_fluid(piped_bed, (None, None, None), (None, None, None))
