@@ -114,15 +114,16 @@ run 200
 
 
 def test_sensor_file_is_the_same_on_two_ranks(tmp_path):
-    # At 2 ranks the fluid is decomposed (each rank owns half the particles) and every sensor is
-    # a sum over the ranks; rank 0 writes the CSV.
+    # At 2 ranks the fluid is decomposed (the box is cut at y = 0.06) and every sensor is a sum
+    # over the ranks: the probe's support, the gauge's line and the outflow plane straddle the
+    # cut, so a missing reduction would show. Rank 0 writes the CSV.
     text = HEAD + """region box block 0 0.1 0 0.12 -0.5 0.5
 create_box 1 box
 mass 1 1.0
 region water block 0 0.05 0 0.1 -0.5 0.5
 timestep 5e-4
 fix water all isph/fluid spacing 0.0025 rho 1000 nu 1e-6 gravity 0 -9.81 0 fill water &
-    wall xlo xhi ylo piezometer 0.02 0.02 0 wave_gauge 0.03 outflow 0.05 probe 0.06 0.01 0 &
+    wall xlo xhi ylo piezometer 0.02 0.02 0 wave_gauge 0.03 outflow 0.05 probe 0.03 0.06 0 &
     probe_output every 10 file s.csv
 run 60
 """
