@@ -161,7 +161,6 @@ void FixIsphFluid::choose_parallel_mode() {
   const auto names = isph::distributed_pressure_solver_names();
   std::string &why = replicated_reason_;
   if (!couplers_.empty()) why = "coupling not yet decomposed";
-  else if (!s.levels.empty()) why = "level control (keyword 'level') not yet decomposed";
   else if (checkpoint_every_ > 0 || !restart_path_.empty())
     why = "checkpoints (keywords 'checkpoint', 'restart') not yet decomposed";
   else if (std::find(names.begin(), names.end(), s.ppe_solver) == names.end())

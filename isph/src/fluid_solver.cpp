@@ -629,7 +629,6 @@ void FluidSolver::decompose(Decomposition decomposition) {
   refuse(prepared_ || steps_ > 0, "decompose() must come before the first step");
   refuse(has_grains(), "grains (fix isph/porous)");
   refuse(!wall_blocks_.empty(), "moving walls (fix isph/wall)");
-  refuse(!settings_.levels.empty(), "level control (keyword 'level')");
   refuse(settings_.dimension == 2 && decomposition.grid()[2] != 1,
          "a 2-d fluid split along z (the processor grid must be 1 along z)");
   const auto names = distributed_pressure_solver_names();
@@ -646,6 +645,24 @@ void FluidSolver::decompose(Decomposition decomposition) {
   particles_.reorder(keep);
   particles_.resize(keep.size());
   decomposition_ = std::make_unique<Decomposition>(std::move(decomposition));
+}
+
+// Keeps the particles `keep` (indices in increasing order) and the rows of the per-particle
+// fields of the last step (or of a restored state) that are sized to the particles.
+void FluidSolver::keep_particles(const std::vector<std::uint32_t> &keep) {
+  const std::size_t n = particles_.size();
+  const auto rows = [&keep, n](auto &field) {
+    if (field.size() != n) return;
+    for (std::size_t k = 0; k < keep.size(); ++k) field[k] = field[keep[k]];
+    field.resize(keep.size());
+  };
+  rows(medium_porosity_);
+  rows(pressure_gradient_);
+  rows(piezo_head_);
+  rows(hydraulic_gradient_);
+  rows(eddy_viscosity_);
+  particles_.reorder(keep);
+  particles_.resize(keep.size());
 }
 
 void FluidSolver::update_neighbours_and_density() {
@@ -1594,8 +1611,9 @@ int FluidSolver::up_axis() const {
 }
 
 // The zone's water level: the floor plus the apparent volume of its water particles over its
-// plan area (exact for water at rest whatever the particle arrangement). `members`, if given,
-// receives the particles in the zone.
+// plan area (exact for water at rest whatever the particle arrangement), the volume summed over
+// the ranks in a decomposed run (collective there). `members`, if given, receives this rank's
+// particles in the zone.
 double FluidSolver::measure_level(const LevelZone &zone, std::vector<std::size_t> *members) const {
   const auto &s = settings_;
   const int up = up_axis();
@@ -1603,13 +1621,14 @@ double FluidSolver::measure_level(const LevelZone &zone, std::vector<std::size_t
   for (int a = 0; a < s.dimension; ++a)
     if (a != up && a != zone.axis) area *= s.box.length(a);
   double volume = 0.0;
-  for (std::size_t i = 0; i < particles_.size(); ++i) {
+  for (std::size_t i = 0; i < owned(); ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     const double x = particles_.position[i][zone.axis];
     if (x < zone.lo || x >= zone.hi) continue;
     volume += particles_.mass[i] / (particles_.porosity[i] * s.density);
     if (members) members->push_back(i);
   }
+  if (decomposition_) volume = decomposition_->sum(volume);
   return s.box.lo[up] + volume / area;
 }
 
@@ -1618,14 +1637,52 @@ double FluidSolver::measure_level(const LevelZone &zone, std::vector<std::size_t
 // column per step at most); water above it loses its highest particles. The
 // count of particles moved is the volume error over r0^d, so the level is held to within half a
 // particle layer's volume over the zone.
+// Decomposed (collective; every decision is the serial one, made from reductions, so that the
+// particles added and removed, and their ids, are the 1-rank run's): the level is a sum over the
+// ranks, a column's top the highest owned particle over the ranks (ties: the smallest id), its
+// velocity summed from the rank that holds it; a site is crowded if a particle of any rank (or a
+// particle this call added before it) is within 0.9 r0, and only the rank that owns the site
+// adds the particle, with the id the serial run gives it (next_id in the order of the sites,
+// the same on every rank); the highest particles to remove are chosen from every rank's highest
+// candidates, gathered, and each rank removes its own. Before it changes its particles a rank
+// drops its ghost layer (the next step builds it again).
 void FluidSolver::control_levels() {
   const auto &s = settings_;
   if (s.levels.empty()) return;
   ++effect_runs_.level_control;
   const int up = up_axis();
   const double r0 = s.spacing, volume = s.particle_volume();
+  const Decomposition *D = decomposition_.get();
+  const auto sum = [D](std::vector<double> &v) { if (D) D->sum(v); };
+  const auto least = [D](std::vector<double> &v) { if (D) D->min(v); };
+  const double infinity = std::numeric_limits<double>::infinity();
   levels_.resize(s.levels.size());
   bool changed = false;
+  // Which per-particle outputs follow the particles (sized on any rank), and the ghost layer
+  // dropped: once, before the first change (the same on every rank).
+  std::array<bool, 4> follow{};
+  const auto prepare_change = [&]() {
+    if (changed) return;
+    changed = true;
+    const std::size_t n = particles_.size(), n_owned = owned();
+    std::vector<double> sized = {double(!piezo_head_.empty()), double(!hydraulic_gradient_.empty()),
+                                 double(!pressure_gradient_.empty()), double(!eddy_viscosity_.empty())};
+    sum(sized);
+    for (std::size_t k = 0; k < 4; ++k) follow[k] = sized[k] > 0.0;
+    if (D && D->has_ghosts()) {
+      decomposition_->drop_ghosts(particles_);
+      const auto trim = [n, n_owned](auto &field) { if (field.size() == n) field.resize(n_owned); };
+      trim(piezo_head_);
+      trim(hydraulic_gradient_);
+      trim(pressure_gradient_);
+      trim(eddy_viscosity_);
+    }
+    const auto fit = [n_owned](auto &field, bool used) { if (used) field.resize(n_owned); };
+    fit(piezo_head_, follow[0]);
+    fit(hydraulic_gradient_, follow[1]);
+    fit(pressure_gradient_, follow[2]);
+    fit(eddy_viscosity_, follow[3]);
+  };
   for (std::size_t z = 0; z < s.levels.size(); ++z) {
     const LevelZone &zone = s.levels[z];
     std::vector<std::size_t> members;
@@ -1641,23 +1698,50 @@ void FluidSolver::control_levels() {
     const long count = std::lround((target - level) * area / volume);
     levels_[z] = level;
     if (count == 0) continue;
-    // Columns of the zone's lattice: the highest particle of each.
+    const auto& position = particles_.position;
+    const auto& id = particles_.id;
+    // The higher of two particles, the smaller id between equals: the order of the choices.
+    const auto higher = [&](std::size_t a, std::size_t b) {
+      return position[a][up] != position[b][up] ? position[a][up] > position[b][up] : id[a] < id[b];
+    };
+    // Columns of the zone's lattice.
     const int nx = std::max(1, static_cast<int>(std::floor((zone.hi - zone.lo) / r0 + 1e-9)));
     const int ny = across >= 0 ? static_cast<int>(std::lround(s.box.length(across) / r0)) : 1;
-    std::vector<long> top(static_cast<std::size_t>(nx) * ny, -1);
-    for (std::size_t i : members) {
-      const Vec3 &x = particles_.position[i];
-      const int cx = std::clamp(static_cast<int>((x[zone.axis] - zone.lo) / r0), 0, nx - 1);
-      const int cy = across >= 0 ? std::clamp(static_cast<int>((x[across] - s.box.lo[across]) / r0), 0, ny - 1) : 0;
-      long &t = top[static_cast<std::size_t>(cy) * nx + cx];
-      if (t < 0 || x[up] > particles_.position[static_cast<std::size_t>(t)][up]) t = static_cast<long>(i);
-    }
+    const std::size_t columns_total = static_cast<std::size_t>(nx) * ny;
     if (count > 0) {
-      std::vector<std::size_t> columns(top.size());
+      // The highest particle of each column over the ranks: its height, id, velocity and
+      // hydraulic gradient.
+      std::vector<long> top(columns_total, -1);
+      for (std::size_t i : members) {
+        const Vec3 &x = position[i];
+        const int cx = std::clamp(static_cast<int>((x[zone.axis] - zone.lo) / r0), 0, nx - 1);
+        const int cy = across >= 0 ? std::clamp(static_cast<int>((x[across] - s.box.lo[across]) / r0), 0, ny - 1) : 0;
+        long &t = top[static_cast<std::size_t>(cy) * nx + cx];
+        if (t < 0 || higher(i, static_cast<std::size_t>(t))) t = static_cast<long>(i);
+      }
+      std::vector<double> depth(columns_total, infinity), top_id(columns_total, infinity),
+          carried(6 * columns_total, 0.0);
+      for (std::size_t c = 0; c < columns_total; ++c)
+        if (top[c] >= 0) depth[c] = -position[static_cast<std::size_t>(top[c])][up];
+      least(depth);
+      for (std::size_t c = 0; c < columns_total; ++c)
+        if (top[c] >= 0 && -position[static_cast<std::size_t>(top[c])][up] == depth[c])
+          top_id[c] = static_cast<double>(id[static_cast<std::size_t>(top[c])]);
+      least(top_id);
+      for (std::size_t c = 0; c < columns_total; ++c) {
+        if (top[c] < 0 || static_cast<double>(id[static_cast<std::size_t>(top[c])]) != top_id[c]) continue;
+        const auto t = static_cast<std::size_t>(top[c]);
+        const Vec3 v = particles_.velocity[t];
+        const Vec3 grad = t < hydraulic_gradient_.size() ? hydraulic_gradient_[t] : Vec3();
+        for (int a = 0; a < 3; ++a) {
+          carried[6 * c + a] = v[a];
+          carried[6 * c + 3 + a] = grad[a];
+        }
+      }
+      sum(carried); // one rank holds each column's top: the others add zeros
+      std::vector<std::size_t> columns(columns_total);
       for (std::size_t c = 0; c < columns.size(); ++c) columns[c] = c;
-      const auto height = [&](std::size_t c) {
-        return top[c] < 0 ? s.box.lo[up] - 0.5 * r0 : particles_.position[static_cast<std::size_t>(top[c])][up];
-      };
+      const auto height = [&](std::size_t c) { return depth[c] == infinity ? s.box.lo[up] - 0.5 * r0 : -depth[c]; };
       // The lowest layer first, and within a layer in column order, so that a layer grows as
       // one contiguous sheet: a new particle beside new particles lets the row under it become
       // interior (its support filled) and carry it; a lone particle on a free surface, where
@@ -1666,55 +1750,84 @@ void FluidSolver::control_levels() {
       std::sort(columns.begin(), columns.end(), [&](std::size_t a, std::size_t b) {
         return layer(a) != layer(b) ? layer(a) < layer(b) : a < b;
       });
-      const long adds = std::min<long>(count, static_cast<long>(columns.size()));
-      for (long k = 0; k < adds; ++k) {
-        const std::size_t c = columns[static_cast<std::size_t>(k)];
-        Vec3 r;
+      const std::size_t adds = std::min<std::size_t>(static_cast<std::size_t>(count), columns.size());
+      std::vector<Vec3> site(adds);
+      for (std::size_t k = 0; k < adds; ++k) {
+        const std::size_t c = columns[k];
+        Vec3 &r = site[k];
         r[zone.axis] = zone.lo + (static_cast<double>(c % nx) + 0.5) * r0;
         if (across >= 0) r[across] = s.box.lo[across] + (static_cast<double>(c / nx) + 0.5) * r0;
         r[up] = height(c) + r0;
         if (s.dimension == 2) r.z = grid_lo_.z;
-        if (r[up] > s.box.hi[up]) continue;
-        // Not closer than 0.9 r0 to any particle, in the zone or beside it (a disordered or
-        // sloshing surface): a particle dropped onto another starts with a pressure spike.
-        bool crowded = false;
-        for (std::size_t i = 0; i < particles_.size() && !crowded; ++i)
-          crowded = norm2(s.box.minimum_image(particles_.position[i] - r)) < 0.81 * r0 * r0;
-        if (crowded) continue;
-        particles_.add(next_id_++, Kind::fluid, r, s.density * volume);
-        if (top[c] >= 0) particles_.velocity.back() = particles_.velocity[static_cast<std::size_t>(top[c])];
-        // The step's per-particle outputs follow the particles (head of water at rest, p = 0).
-        if (!piezo_head_.empty()) piezo_head_.push_back(dot(s.gravity, r) / -norm(s.gravity) - s.head_datum);
-        if (!hydraulic_gradient_.empty()) hydraulic_gradient_.push_back(hydraulic_gradient_[static_cast<std::size_t>(std::max(top[c], 0L))]);
-        if (!pressure_gradient_.empty()) pressure_gradient_.push_back(Vec3());
-        if (!eddy_viscosity_.empty()) eddy_viscosity_.push_back(0.0);
+      }
+      // Not closer than 0.9 r0 to any particle, in the zone or beside it (a disordered or
+      // sloshing surface): a particle dropped onto another starts with a pressure spike. This
+      // rank's particles (owned: together the ranks' are all of them), then, below, the sites
+      // taken before.
+      std::vector<double> crowded(adds, 0.0);
+      for (std::size_t k = 0; k < adds; ++k)
+        for (std::size_t i = 0; i < owned() && crowded[k] == 0.0; ++i)
+          if (norm2(s.box.minimum_image(position[i] - site[k])) < 0.81 * r0 * r0) crowded[k] = 1.0;
+      sum(crowded);
+      std::vector<std::size_t> taken;
+      for (std::size_t k = 0; k < adds; ++k) {
+        const Vec3 &r = site[k];
+        if (r[up] > s.box.hi[up] || crowded[k] > 0.0) continue;
+        bool near_new = false;
+        for (std::size_t q : taken)
+          near_new = near_new || norm2(s.box.minimum_image(site[q] - r)) < 0.81 * r0 * r0;
+        if (near_new) continue;
+        taken.push_back(k);
+      }
+      if (!taken.empty()) prepare_change();
+      for (std::size_t k : taken) {
+        const std::size_t c = columns[k];
+        const Vec3 &r = site[k];
+        const std::int64_t new_id = next_id_++;
         ++particles_added_;
-        changed = true;
+        if (D && !D->owns(r)) continue; // the site's owner adds it
+        particles_.add(new_id, Kind::fluid, r, s.density * volume);
+        particles_.velocity.back() = Vec3(carried[6 * c], carried[6 * c + 1], carried[6 * c + 2]);
+        // The step's per-particle outputs follow the particles (head of water at rest, p = 0).
+        if (follow[0]) piezo_head_.push_back(dot(s.gravity, r) / -norm(s.gravity) - s.head_datum);
+        if (follow[1]) hydraulic_gradient_.push_back(Vec3(carried[6 * c + 3], carried[6 * c + 4], carried[6 * c + 5]));
+        if (follow[2]) pressure_gradient_.push_back(Vec3());
+        if (follow[3]) eddy_viscosity_.push_back(0.0);
       }
     } else {
-      std::sort(members.begin(), members.end(), [&](std::size_t a, std::size_t b) {
-        return particles_.position[a][up] > particles_.position[b][up];
-      });
-      const std::size_t removes = std::min<std::size_t>(static_cast<std::size_t>(-count), top.size());
+      // The highest particles of the zone: this rank's candidates, then the choice among all
+      // ranks' (each rank's `removes` highest hold the global `removes` highest).
+      const std::size_t removes = std::min<std::size_t>(static_cast<std::size_t>(-count), columns_total);
+      const std::size_t mine = std::min(removes, members.size());
+      std::partial_sort(members.begin(), members.begin() + static_cast<long>(mine), members.end(), higher);
+      const int ranks = D ? D->ranks() : 1, rank = D ? D->rank() : 0;
+      std::vector<double> height(static_cast<std::size_t>(ranks) * removes, 0.0), ids(height.size(), 0.0);
+      for (std::size_t k = 0; k < removes; ++k) {
+        const std::size_t at = static_cast<std::size_t>(rank) * removes + k;
+        height[at] = k < mine ? position[members[k]][up] : -infinity;
+        ids[at] = k < mine ? static_cast<double>(id[members[k]]) : -1.0;
+      }
+      sum(height);
+      sum(ids);
+      std::vector<std::size_t> order;
+      for (std::size_t k = 0; k < height.size(); ++k)
+        if (ids[k] >= 0.0) order.push_back(k);
+      const std::size_t chosen = std::min(removes, order.size());
+      std::partial_sort(order.begin(), order.begin() + static_cast<long>(chosen), order.end(),
+                        [&](std::size_t a, std::size_t b) {
+                          return height[a] != height[b] ? height[a] > height[b] : ids[a] < ids[b];
+                        });
+      if (chosen == 0) continue;
+      prepare_change();
       std::vector<std::uint8_t> drop(particles_.size(), 0);
-      for (std::size_t k = 0; k < removes && k < members.size(); ++k) drop[members[k]] = 1;
+      for (std::size_t k = 0; k < chosen; ++k)
+        if (static_cast<int>(order[k] / removes) == rank) drop[members[order[k] % removes]] = 1;
       std::vector<std::uint32_t> keep;
       keep.reserve(particles_.size());
       for (std::size_t i = 0; i < particles_.size(); ++i)
         if (!drop[i]) keep.push_back(static_cast<std::uint32_t>(i));
-      particles_removed_ += static_cast<long>(particles_.size() - keep.size());
-      particles_.reorder(keep);
-      particles_.resize(keep.size());
-      const auto compact = [&keep](auto &field) {
-        if (field.empty()) return;
-        for (std::size_t k = 0; k < keep.size(); ++k) field[k] = field[keep[k]];
-        field.resize(keep.size());
-      };
-      compact(piezo_head_);
-      compact(hydraulic_gradient_);
-      compact(eddy_viscosity_);
-      compact(pressure_gradient_);
-      changed = true;
+      particles_removed_ += static_cast<long>(chosen);
+      keep_particles(keep);
     }
   }
   if (changed) locate_moving_walls();

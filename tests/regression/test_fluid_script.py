@@ -150,6 +150,51 @@ def test_porous_dam_break_agrees_on_one_and_two_ranks(isphdem, tmp_path):
         assert abs(x[4] - y[4]) <= 1e-3 * max(y[4], 1e-9), (mine, theirs)  # max speed
 
 
+def test_level_control_agrees_on_one_and_two_ranks(isphdem, tmp_path):
+    # Level control decomposed (FluidSolver::control_levels): the 5 cm dam break at r0 = 2.5 mm
+    # with the reservoir's back (x < 2 cm) held at a level rising from 5 to 5.5 cm, and the
+    # band 4 - 6 cm held at 4.5 cm (it loses its top layers, then gets water as the column
+    # drains); LIGGGHTS's sub-domains meet at x = 5 cm, in the band. Every choice (how many,
+    # which, where, which id) is the serial one: the same fluid particle count at each thermo
+    # row, the same ids at the end, the levels to round-off; positions and pressures to the PPE
+    # tolerance (1e-8 relative residual, condition number ~(H / r0)^2 = 400: ~1e-5 rho g H a
+    # step, 1 % leaves a wide margin; positions follow it to far below 1e-3 r0).
+    r0, rho_g_H = 0.0025, 1000 * 9.81 * 0.05
+    fix = (GOOD.replace("spacing 0.005", f"spacing {r0}") +
+           " level 0 0.02 0.05 level_rate 0.5 0.055 level 0.04 0.06 0.045"
+           " output_every 100 output_path out")
+    logs, outputs = {}, {}
+    for np in (1, 2):
+        cwd = tmp_path / f"np{np}"
+        cwd.mkdir()
+        script = cwd / "in.level"
+        script.write_text(BOX + f"fix water all isph/fluid {fix}\n"
+                          "thermo_style custom step f_water[1] f_water[11] f_water[12]\n"
+                          "thermo_modify format float %.15g\nthermo 20\nrun 400\n")
+        run_script(isphdem, script, cwd, np=np)
+        logs[np] = thermo_lines(cwd / "log.run")
+        outputs[np] = last_output(cwd / "out")
+        if np > 1:
+            assert "parallel: fluid decomposed over 2 ranks" in (cwd / "log.run").read_text(errors="replace")
+    a, b = outputs[1], outputs[2]
+    assert b["step"] == a["step"] == 400
+    assert (a["id"] == b["id"]).all() and (a["kind"] == b["kind"]).all()
+    assert a["id"].max() >= 400  # level control added particles
+    fluid = a["kind"] == 0
+    dx = abs(a["position"] - b["position"]).max()
+    dp = abs(a["pressure"][fluid] - b["pressure"][fluid]).max()
+    counts = [float(line.split()[1]) for line in logs[1][1:]]
+    print(f"level control, np 2 against np 1 at step 400: fluid particles {counts[0]:.0f} -> "
+          f"{counts[-1]:.0f}, max |dx| {dx / r0:.3e} r0, max |dp| {dp / rho_g_H:.3e} rho g H")
+    assert dx < 1e-3 * r0
+    assert dp < 1e-2 * rho_g_H
+    assert len(logs[2]) == len(logs[1]) > 3
+    for mine, theirs in zip(logs[2][1:], logs[1][1:]):  # after the header
+        x, y = [float(v) for v in mine.split()], [float(v) for v in theirs.split()]
+        assert x[:2] == y[:2]  # step, fluid particles
+        assert max(abs(x[2] - y[2]), abs(x[3] - y[3])) <= 1e-9, (mine, theirs)  # levels
+
+
 def test_progress_globals_report_rate_and_time_left(isphdem, tmp_path):
     script = tmp_path / "in.test"
     script.write_text(BOX + f"fix water all isph/fluid {GOOD}\n"

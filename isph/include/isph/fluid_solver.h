@@ -129,7 +129,7 @@ public:
   // identically on all, before the first step. Without it the solver is serial: every rank
   // that runs one holds and computes the whole fluid. Fixed porous zones (add_porous_zone) stay
   // on every rank. Collective. Throws std::invalid_argument, on all ranks, for what is not
-  // decomposed yet (grains, moving walls, level control), a 2-d fluid split along z, or a PPE
+  // decomposed yet (grains, moving walls), a 2-d fluid split along z, or a PPE
   // solver with no distributed backend.
   void decompose(Decomposition decomposition);
   bool decomposed() const { return decomposition_ != nullptr; }
@@ -272,6 +272,7 @@ private:
   void build_ghost_layer();
   double measure_level(const LevelZone &zone, std::vector<std::size_t> *members) const;
   void control_levels();
+  void keep_particles(const std::vector<std::uint32_t> &keep);
 
   FluidSettings settings_;
   CubicSplineKernel kernel_;

@@ -19,6 +19,7 @@
 // Measured (r0 units, rho g H units): hypre-amg at 2 / 4 ranks 2.4e-11 / 4.6e-11 in position,
 // 4.7e-10 / 5.9e-10 in pressure; isph-cg (partition-independent iterates) ~1e-13 for both.
 #include "isph/fluid_solver.h"
+#include "dam_break_scene.h"
 #include "support.h"
 
 #include <gtest/gtest.h>
@@ -32,22 +33,6 @@ namespace {
 using namespace isph_test;
 
 constexpr double r0 = 0.004, H = 0.2, rho = 1000.0, g = 9.81, dt = 2e-4;
-
-isph::FluidSettings dam_break_settings(const std::string &ppe_solver, double tank = 0.24) {
-  isph::FluidSettings s;
-  s.dimension = 2;
-  s.spacing = r0;
-  s.density = rho;
-  s.viscosity = 1e-6;
-  s.gravity = Vec3(0.0, -g, 0.0);
-  s.box.lo = Vec3(0.0, 0.0, -0.5 * r0);
-  s.box.hi = Vec3(tank, 0.24, 0.5 * r0);
-  s.wall[static_cast<int>(isph::Face::xlo)] = true;
-  s.wall[static_cast<int>(isph::Face::xhi)] = true;
-  s.wall[static_cast<int>(isph::Face::ylo)] = true;
-  s.ppe_solver = ppe_solver;
-  return s;
-}
 
 void build_dam_break(isph::FluidSolver &fluid, double column = 0.16) {
   fluid.fill([column](const Vec3 &r) { return r.x < column && r.y < H; });
