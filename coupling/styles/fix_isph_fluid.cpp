@@ -161,8 +161,6 @@ void FixIsphFluid::choose_parallel_mode() {
   const auto names = isph::distributed_pressure_solver_names();
   std::string &why = replicated_reason_;
   if (!couplers_.empty()) why = "coupling not yet decomposed";
-  else if (checkpoint_every_ > 0 || !restart_path_.empty())
-    why = "checkpoints (keywords 'checkpoint', 'restart') not yet decomposed";
   else if (std::find(names.begin(), names.end(), s.ppe_solver) == names.end())
     why = "PPE solver '" + s.ppe_solver + "' is serial (decomposed runs take hypre-amg or isph-cg)";
   if (!why.empty()) return;
@@ -655,11 +653,24 @@ void FixIsphFluid::write_checkpoint() {
     LAMMPS_NS::WriteRestart writer(lmp); // the class behind write_restart, without its init()
     writer.write(name.data());
   }
-  if (comm->me == 0) {
+  // Decomposed: every rank writes its owned particles into the one file (collective); rank 0
+  // then reports the failure of the lowest rank that failed. Replicated: rank 0 writes.
+  const bool decomposed = solver_->decomposed();
+  if (decomposed || comm->me == 0) {
     try {
       isph::write_checkpoint((folder / "fluid.h5").string(), *solver_, step);
     } catch (const std::exception &e) {
       failure = e.what();
+    }
+  }
+  if (decomposed) {
+    int first = failure.empty() ? comm->nprocs : comm->me;
+    MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, world);
+    if (first < comm->nprocs && first != 0) {
+      int length = static_cast<int>(failure.size());
+      MPI_Bcast(&length, 1, MPI_INT, first, world);
+      failure.resize(static_cast<std::size_t>(length));
+      MPI_Bcast(failure.data(), length, MPI_CHAR, first, world);
     }
   }
   agree(failure);

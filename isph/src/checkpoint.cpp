@@ -5,6 +5,9 @@
 
 #include <hdf5.h>
 
+#include <mpi.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
@@ -41,20 +44,46 @@ template <class T> hid_t native_type() {
 }
 template <class T> constexpr int components() { return std::is_same_v<T, Vec3> ? 3 : 1; }
 
+// Where this process's rows go: rows [offset, offset + local) of `total` (decomposed runs: the
+// exclusive scan of the ranks' owned counts, written collectively); serial: all of them.
+struct Rows {
+  hsize_t total = 0, offset = 0;
+  bool whole = true;          // this process holds every row (serial, or a field written once)
+  hid_t dxpl = H5P_DEFAULT;   // collective transfer in a parallel file
+};
+
 template <class T>
 void write_field(hid_t where, const std::string &name, const std::vector<T> &values,
-                 const std::string &path) {
+                 const std::string &path, const Rows *rows = nullptr) {
   static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 is three packed doubles");
   const int rank = components<T>() == 1 ? 1 : 2;
-  const hsize_t dims[2] = {values.size(), 3};
+  const hsize_t total = rows ? rows->total : values.size();
+  const hsize_t dims[2] = {total, 3};
   Handle space(check_id(H5Screate_simple(rank, dims, nullptr), "dataspace of " + name), H5Sclose);
   Handle set(check_id(H5Dcreate2(where, name.c_str(), native_type<T>(), space.get(), H5P_DEFAULT,
                                  H5P_DEFAULT, H5P_DEFAULT),
                       "cannot create dataset " + name + " in '" + path + "'"),
              H5Dclose);
-  if (!values.empty())
-    check(H5Dwrite(set.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()),
-          "cannot write dataset " + name + " in '" + path + "'");
+  const std::string failed = "cannot write dataset " + name + " in '" + path + "'";
+  if (!rows) {
+    if (!values.empty())
+      check(H5Dwrite(set.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), failed);
+    return;
+  }
+  if (total == 0) return; // no storage to write into, on every rank
+  // Every rank takes part in the collective write, one with no rows with an empty selection.
+  const hsize_t local = values.size(), offset = rows->whole ? 0 : rows->offset;
+  const hsize_t mem_dims[2] = {std::max<hsize_t>(local, 1), 3};
+  Handle memory(check_id(H5Screate_simple(rank, mem_dims, nullptr), "dataspace of " + name), H5Sclose);
+  const hsize_t start[2] = {offset, 0}, count[2] = {local, 3};
+  check(local == 0 ? H5Sselect_none(space.get())
+                   : H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
+        "selection of " + name);
+  if (local == 0) check(H5Sselect_none(memory.get()), "selection of " + name);
+  const T none{};
+  check(H5Dwrite(set.get(), native_type<T>(), memory.get(), space.get(), rows->dxpl,
+                 local == 0 ? &none : values.data()),
+        failed);
 }
 
 // Reads dataset `name` into values. A missing dataset is an error naming the field when
@@ -133,9 +162,43 @@ const char *const kIntegerNames[] = {"dimension", "periodic x", "periodic y", "p
 } // namespace
 
 void write_checkpoint(const std::string &path, const FluidSolver &solver, long long host_step) {
-  SolverState st = solver.state();
+  SolverState st = solver.state(); // decomposed: this rank's owned particles, global counters
   QuietHdf5 quiet;
-  Handle file(check_id(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
+  // Decomposed: one file on the decomposition's communicator (parallel HDF5), each rank's rows
+  // at the exclusive scan of the owned counts, the counters and levels (the same on every rank)
+  // written once.
+  const Decomposition *decomposition = solver.decomposition();
+  const MPI_Comm comm = decomposition ? decomposition->communicator() : MPI_COMM_NULL;
+  Rows rows, once;
+  Handle fapl(check_id(H5Pcreate(H5P_FILE_ACCESS), "file access list"), H5Pclose);
+  Handle dxpl(check_id(H5Pcreate(H5P_DATASET_XFER), "transfer list"), H5Pclose);
+  if (decomposition) {
+    std::uint64_t local = st.particles.size(), offset = 0, total = 0;
+    MPI_Exscan(&local, &offset, 1, MPI_UINT64_T, MPI_SUM, comm);
+    if (decomposition->rank() == 0) offset = 0; // MPI_Exscan leaves rank 0's undefined
+    MPI_Allreduce(&local, &total, 1, MPI_UINT64_T, MPI_SUM, comm);
+    check(H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL), "H5Pset_fapl_mpio");
+    check(H5Pset_all_coll_metadata_ops(fapl.get(), true), "collective metadata reads");
+    check(H5Pset_coll_metadata_write(fapl.get(), true), "collective metadata writes");
+    check(H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE), "H5Pset_dxpl_mpio");
+    rows = {total, offset, false, dxpl.get()};
+    once = {0, 0, true, dxpl.get()};
+  }
+  const auto write = [&](hid_t where, const char *name, const auto &values, bool per_particle) {
+    if (!decomposition) return write_field(where, name, values, path);
+    if (per_particle) return write_field(where, name, values, path, &rows);
+    // Written once: rank 0's values (the same on every rank), the others select none.
+    once.total = values.size();
+    using T = typename std::decay_t<decltype(values)>::value_type;
+    write_field(where, name, decomposition->rank() == 0 ? values : std::vector<T>(), path, &once);
+  };
+  // An optional per-particle field is written when any rank holds it.
+  const auto present = [&](const auto &values) {
+    int here = !values.empty(), anywhere = here;
+    if (decomposition) MPI_Allreduce(&here, &anywhere, 1, MPI_INT, MPI_MAX, comm);
+    return anywhere != 0;
+  };
+  Handle file(check_id(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()),
                        "cannot create '" + path + "'"),
               H5Fclose);
   const Scene sc = scene_of(solver.settings());
@@ -152,15 +215,15 @@ void write_checkpoint(const std::string &path, const FluidSolver &solver, long l
                         "cannot create group particles in '" + path + "'"),
                H5Gclose);
   st.particles.for_each_named_field([&](const char *name, const auto &field) {
-    write_field(group.get(), name, field, path);
+    write(group.get(), name, field, true);
   });
-  write_field(file.get(), "levels", st.levels, path);
-  if (!st.medium_porosity.empty()) write_field(file.get(), "medium_porosity", st.medium_porosity, path);
-  if (!st.pressure_gradient.empty()) write_field(file.get(), "pressure_gradient", st.pressure_gradient, path);
-  if (!st.piezo_head.empty()) write_field(file.get(), "piezo_head", st.piezo_head, path);
-  if (!st.hydraulic_gradient.empty())
-    write_field(file.get(), "hydraulic_gradient", st.hydraulic_gradient, path);
-  if (!st.moving_walls.empty()) { // the blocks' IDs and sizes, their forces end to end
+  write(file.get(), "levels", st.levels, false);
+  if (present(st.medium_porosity)) write(file.get(), "medium_porosity", st.medium_porosity, true);
+  if (present(st.pressure_gradient)) write(file.get(), "pressure_gradient", st.pressure_gradient, true);
+  if (present(st.piezo_head)) write(file.get(), "piezo_head", st.piezo_head, true);
+  if (present(st.hydraulic_gradient)) write(file.get(), "hydraulic_gradient", st.hydraulic_gradient, true);
+  if (!st.owned_counts.empty()) write(file.get(), "owned_counts", st.owned_counts, false);
+  if (!st.moving_walls.empty()) { // the blocks' IDs and sizes, their forces end to end (serial)
     std::vector<std::int64_t> first, count;
     std::vector<Vec3> force, added_mass;
     for (const auto &block : st.moving_walls) {
@@ -228,6 +291,7 @@ Checkpoint read_checkpoint(const std::string &path, const FluidSettings &setting
   read_field(file.get(), "pressure_gradient", st.pressure_gradient, false, path);
   read_field(file.get(), "piezo_head", st.piezo_head, false, path);
   read_field(file.get(), "hydraulic_gradient", st.hydraulic_gradient, false, path);
+  read_field(file.get(), "owned_counts", st.owned_counts, false, path);
   std::vector<std::int64_t> first, count;
   std::vector<Vec3> force, added_mass;
   read_field(file.get(), "moving_walls_first_id", first, false, path);

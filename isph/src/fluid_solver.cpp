@@ -626,7 +626,7 @@ void FluidSolver::decompose(Decomposition decomposition) {
     if (bad) throw std::invalid_argument("isph: not decomposed over MPI ranks: " + what);
   };
   refuse(decomposition_ != nullptr, "the fluid is decomposed already");
-  refuse(prepared_ || steps_ > 0, "decompose() must come before the first step");
+  refuse((prepared_ || steps_ > 0) && !restored_, "decompose() must come before the first step");
   refuse(has_grains(), "grains (fix isph/porous)");
   refuse(!wall_blocks_.empty(), "moving walls (fix isph/wall)");
   refuse(settings_.dimension == 2 && decomposition.grid()[2] != 1,
@@ -638,12 +638,25 @@ void FluidSolver::decompose(Decomposition decomposition) {
     refuse(true, "PPE solver '" + settings_.ppe_solver + "' (over ranks: " + valid + ")");
   }
   distributed_solver_ = make_distributed_pressure_solver(settings_.ppe_solver, decomposition.communicator());
-  // Each rank keeps the particles it owns.
+  // Each rank keeps the particles it owns; a state restored from a checkpoint of this rank count
+  // the rows its rank wrote, in their order (some may have left the sub-box in the step that
+  // wrote them: the next step's migration sends them on, as it would have without the restart).
   std::vector<std::uint32_t> keep;
-  for (std::size_t i = 0; i < particles_.size(); ++i)
-    if (decomposition.owns(particles_.position[i])) keep.push_back(static_cast<std::uint32_t>(i));
-  particles_.reorder(keep);
-  particles_.resize(keep.size());
+  const std::size_t ranks = static_cast<std::size_t>(decomposition.ranks());
+  std::int64_t written = 0, first = 0;
+  for (std::size_t r = 0; r < restored_counts_.size(); ++r) {
+    if (r == static_cast<std::size_t>(decomposition.rank())) first = written;
+    written += restored_counts_[r];
+  }
+  if (restored_ && restored_counts_.size() == ranks && written == static_cast<std::int64_t>(particles_.size()))
+    for (std::int64_t i = first; i < first + restored_counts_[static_cast<std::size_t>(decomposition.rank())]; ++i)
+      keep.push_back(static_cast<std::uint32_t>(i));
+  else
+    for (std::size_t i = 0; i < particles_.size(); ++i)
+      if (decomposition.owns(particles_.position[i])) keep.push_back(static_cast<std::uint32_t>(i));
+  keep_particles(keep);
+  if (decomposition.rank() != 0) wall_reflections_ = 0; // each rank counts its own from here
+  restored_counts_.clear();
   decomposition_ = std::make_unique<Decomposition>(std::move(decomposition));
 }
 
@@ -663,6 +676,20 @@ void FluidSolver::keep_particles(const std::vector<std::uint32_t> &keep) {
   rows(eddy_viscosity_);
   particles_.reorder(keep);
   particles_.resize(keep.size());
+}
+
+void FluidSolver::rebuild_neighbours() {
+  if (decomposition_) { // the ghost layer at the restored positions, owned particles migrated
+    decomposition_->migrate(particles_);
+    build_ghost_layer();
+    // The per-particle outputs of a porous scene do not follow the migration: the head of
+    // each particle again, from its pressure (the last corrector's <grad p> left out).
+    if (porous()) {
+      pressure_gradient_.clear();
+      compute_head();
+    }
+  }
+  build_neighbours();
 }
 
 void FluidSolver::update_neighbours_and_density() {
@@ -1962,18 +1989,32 @@ void FluidSolver::pair_state(State &st, Solver &solver, F &&f) {
 }
 
 SolverState FluidSolver::state() const {
-  if (decomposition_)
-    throw std::logic_error("isph: checkpoints of a fluid decomposed over MPI ranks are not ported yet");
   SolverState st;
   pair_state(st, *this, [](auto &saved, const auto &member) { saved = member; });
   for (const WallBlock &block : wall_blocks_)
     st.moving_walls.push_back({block.first_id, block.force, block.added_mass});
+  if (!decomposition_) return st;
+  // This rank's part: the owned particles and their fields (the ghosts dropped), the counts of
+  // all ranks, the wall reflections of all ranks (each rank counts its own).
+  const Decomposition &D = *decomposition_;
+  const std::size_t n = owned();
+  st.particles.resize(n);
+  const auto trim = [n](auto &field) { if (field.size() > n) field.resize(n); };
+  trim(st.medium_porosity);
+  trim(st.pressure_gradient);
+  trim(st.piezo_head);
+  trim(st.hydraulic_gradient);
+  st.wall_reflections = static_cast<long>(D.sum(static_cast<long long>(wall_reflections_)));
+  std::vector<double> counts(static_cast<std::size_t>(D.ranks()), 0.0);
+  counts[static_cast<std::size_t>(D.rank())] = static_cast<double>(n);
+  D.sum(counts);
+  for (double c : counts) st.owned_counts.push_back(static_cast<std::int64_t>(c));
   return st;
 }
 
 void FluidSolver::restore(SolverState st) {
   if (decomposition_)
-    throw std::logic_error("isph: restart: a fluid decomposed over MPI ranks cannot restore yet");
+    throw std::logic_error("isph: restart: restore() the whole state, then decompose()");
   if (!wall_blocks_.empty() || prepared_)
     throw std::logic_error("isph: restart: restore a solver right after building it");
   const Particles &p = st.particles;
@@ -2027,6 +2068,7 @@ void FluidSolver::restore(SolverState st) {
                                 "field medium_porosity (it was written without them)");
   last_ = StepReport();
   pair_state(st, *this, [](auto &saved, auto &member) { member = std::move(saved); });
+  restored_counts_ = std::move(st.owned_counts);
   for (auto &walls : st.moving_walls) {
     WallBlock block;
     block.first_id = walls.first_id;

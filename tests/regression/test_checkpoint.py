@@ -82,10 +82,15 @@ def last_thermo(log):
 LEVEL = "level 0 0.02 0.1"
 
 
-@pytest.mark.parametrize("ranks, extra", [(1, ""), (2, ""), (1, LEVEL)])
+# At 2 ranks the fluid is decomposed (LIGGGHTS's sub-domains meet at x = 5 cm, through the
+# column): each rank writes its owned particles into the one file, and a restart at 2 ranks
+# gives each rank back the rows it wrote, in their order, so the run continues bit for bit.
+@pytest.mark.parametrize("ranks, extra", [(1, ""), (2, ""), (1, LEVEL), (2, LEVEL)])
 def test_restart_continues_bit_identical(tmp_path, ranks, extra):
     run(tmp_path, "in.full", FRESH, np=ranks, ck="full/ck", steps=2 * M, extra=extra)
     full_thermo = last_thermo(tmp_path / "log.run")
+    if ranks > 1:
+        assert f"parallel: fluid decomposed over {ranks} ranks" in (tmp_path / "log.run").read_text()
     run(tmp_path, "in.half", FRESH, np=ranks, ck="half/ck", extra=extra)
     assert os.readlink(tmp_path / "half" / "ck") == f"ck.{M}"
     run(tmp_path, "in.restart", RESTART, np=ranks, ck="again/ck",
@@ -106,6 +111,43 @@ def test_restart_continues_bit_identical(tmp_path, ranks, extra):
     print(f"np {ranks} {extra}: {int((full['kind'] == 0).sum())} water particles "
           f"({full_attrs['counters'][3]} added by level control), moved up to "
           f"{moved.max():.3g} m in the second half; every field bit-identical after the restart")
+
+
+def by_id(fields):
+    order = np.argsort(fields["id"])
+    return {k: v[order] for k, v in fields.items()}
+
+
+# A checkpoint of a decomposed run restarted at another rank count (2 -> 1, 1 -> 2): the file
+# has the serial layout, each rank keeps the particles it owns; the continuation is the other
+# rank count's run, which agrees with the uninterrupted one to the PPE tolerance, not bit for
+# bit (the SPH sums and the level's sum are added in another order, the PPE is partitioned
+# otherwise): the same ids and counters, positions within 1e-3 r0, pressures within 1 % of
+# rho g H (the relative residual 1e-8 times the condition number ~(H / r0)^2 = 400 of the PPE
+# bounds a step's difference by ~4e-6 rho g H), as between any two rank counts.
+@pytest.mark.parametrize("write_ranks, read_ranks", [(2, 1), (1, 2)])
+def test_restart_at_another_rank_count_agrees_to_round_off(tmp_path, write_ranks, read_ranks):
+    r0, rho_g_H = 0.0025, 1000 * 9.81 * 0.05
+    run(tmp_path, "in.full", FRESH, np=write_ranks, ck="full/ck", steps=2 * M, extra=LEVEL)
+    run(tmp_path, "in.half", FRESH, np=write_ranks, ck="half/ck", extra=LEVEL)
+    run(tmp_path, "in.restart", RESTART, np=read_ranks, ck="again/ck",
+        **{"from": "half/ck", "extra": f"{LEVEL} restart half/ck"})
+    log = (tmp_path / "log.run").read_text()
+    if read_ranks > 1:
+        assert f"parallel: fluid decomposed over {read_ranks} ranks" in log
+    full, full_attrs = state(tmp_path / "full" / "ck" / "fluid.h5")
+    again, again_attrs = state(tmp_path / "again" / "ck" / "fluid.h5")
+    assert list(full_attrs["counters"])[:5] == list(again_attrs["counters"])[:5]  # steps, ids, counts
+    a, b = by_id(full), by_id(again)
+    assert np.array_equal(a["id"], b["id"]) and np.array_equal(a["kind"], b["kind"])
+    fluid = a["kind"] == 0
+    dx = np.abs(a["position"] - b["position"]).max()
+    dp = np.abs(a["pressure"][fluid] - b["pressure"][fluid]).max()
+    print(f"checkpoint of {write_ranks} rank(s) restarted at {read_ranks}: "
+          f"{int(fluid.sum())} water particles ({full_attrs['counters'][3]} added), "
+          f"max |dx| {dx / r0:.3e} r0, max |dp| {dp / rho_g_H:.3e} rho g H")
+    assert dx < 1e-3 * r0
+    assert dp < 1e-2 * rho_g_H
 
 
 def np_equal(a, b):

@@ -111,6 +111,11 @@ struct SolverState {
   };
   std::vector<MovingWalls> moving_walls;
   long removed_by_walls = 0;
+  // A decomposed solver's state is its rank's part: the owned particles (and their per-particle
+  // fields), with the counters and levels of the whole fluid; owned_counts lists every rank's
+  // owned count in rank order (empty for a serial solver). A checkpoint file holds the ranks'
+  // parts end to end, in rank order.
+  std::vector<std::int64_t> owned_counts;
 };
 
 class FluidSolver {
@@ -126,7 +131,7 @@ public:
   // (Decomposition::owns), and every step migrates them, builds the ghost layer within the
   // kernel support and solves the PPE over global rows with the distributed backend of
   // settings().ppe_solver. Call on every rank after the scene is built (fill, walls, solids),
-  // identically on all, before the first step. Without it the solver is serial: every rank
+  // identically on all, before the first step (or right after restore()). Without it the solver is serial: every rank
   // that runs one holds and computes the whole fluid. Fixed porous zones (add_porous_zone) stay
   // on every rank. Collective. Throws std::invalid_argument, on all ranks, for what is not
   // decomposed yet (grains, moving walls), a 2-d fluid split along z, or a PPE
@@ -217,17 +222,24 @@ public:
   void update_neighbours_and_density();
 
   // --- Checkpoint and restart ---
-  // A copy of the state (see SolverState).
+  // A copy of the state (see SolverState). Decomposed: this rank's part (collective).
   SolverState state() const;
   // Replaces this solver's particles and counters by a state saved from the same scene: this
   // solver was built from the same input (fill, walls, solids, zones), so the state must hold
   // the same wall particles and as many fluid particles as this fill plus those the level zones
   // added minus those they removed. Throws std::invalid_argument naming what differs. The
   // solver counts as prepared afterwards (masses are the state's, not recomputed).
+  // Decomposed runs: restore the whole state (every rank reads the whole file: a checkpoint of
+  // any rank count, or a serial one), then decompose(): each rank keeps its part. With the
+  // rank count of the writer (state.owned_counts) a rank keeps the rows that rank wrote, in
+  // their order, so the run continues bit for bit; otherwise the particles it owns (to
+  // round-off, as any two rank counts).
   void restore(SolverState state);
-  // After restore(): neighbour lists at the restored positions for the diagnostics, without
-  // recomputing the porosity, density or free surface the next step starts from.
-  void rebuild_neighbours() { build_neighbours(); }
+  // After restore() (and decompose()): neighbour lists at the restored positions for the
+  // diagnostics, without recomputing the porosity, density or free surface the next step
+  // starts from. Decomposed: migrates first (the next step's migration is then a no-op) and
+  // builds the ghost layer; collective.
+  void rebuild_neighbours();
   bool restored() const { return restored_; }
 
 private:
@@ -322,6 +334,7 @@ private:
   bool prepared_ = false;
   bool restored_ = false;
   long removed_by_walls_ = 0;    // water removed where moving walls were placed
+  std::vector<std::int64_t> restored_counts_; // the restored state's owned_counts (decompose)
   std::size_t walls_claimed_ = 0; // restored blocks handed out by add_moving_walls
   std::vector<double> piezo_head_;
   std::vector<Vec3> hydraulic_gradient_;

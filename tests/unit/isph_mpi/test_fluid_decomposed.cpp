@@ -34,11 +34,6 @@ using namespace isph_test;
 
 constexpr double r0 = 0.004, H = 0.2, rho = 1000.0, g = 9.81, dt = 2e-4;
 
-void build_dam_break(isph::FluidSolver &fluid, double column = 0.16) {
-  fluid.fill([column](const Vec3 &r) { return r.x < column && r.y < H; });
-  fluid.build_walls();
-}
-
 struct Row {
   std::int64_t id;
   double x, y, p;

@@ -36,23 +36,12 @@ constexpr double r0 = 0.004, H = 0.2, rho = 1000.0, g = 9.81, dt = 2e-4;
 
 isph::FluidSettings level_settings(const std::string &ppe_solver) {
   isph::FluidSettings s = dam_break_settings(ppe_solver);
-  isph::LevelZone back;
-  back.lo = 0.0;
-  back.hi = 0.04;
-  back.level = H;
-  back.rate = 0.5;
-  back.level_max = H + 0.01;
   isph::LevelZone middle;
   middle.lo = 0.10;
   middle.hi = 0.14;
   middle.level = middle.level_max = 0.19;
-  s.levels = {back, middle};
+  s.levels = {rising_back_zone(), middle};
   return s;
-}
-
-void build(isph::FluidSolver &fluid) {
-  fluid.fill([](const Vec3 &r) { return r.x < 0.16 && r.y < H; });
-  fluid.build_walls();
 }
 
 struct Row {
@@ -75,8 +64,8 @@ std::vector<Row> gathered(const isph::FluidSolver &fluid) {
 TEST(FluidLevels, LevelControlMatchesSerial) {
   const int steps = 200;
   isph::FluidSolver serial(level_settings("isph-cg")), decomposed(level_settings("isph-cg"));
-  build(serial);
-  build(decomposed);
+  build_dam_break(serial);
+  build_dam_break(decomposed);
   decomposed.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, decomposed.settings().box));
   serial.update_neighbours_and_density();
   decomposed.update_neighbours_and_density();
