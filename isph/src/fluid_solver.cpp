@@ -648,12 +648,37 @@ void FluidSolver::decompose(Decomposition decomposition) {
     if (r == static_cast<std::size_t>(decomposition.rank())) first = written;
     written += restored_counts_[r];
   }
-  if (restored_ && restored_counts_.size() == ranks && written == static_cast<std::int64_t>(particles_.size()))
-    for (std::int64_t i = first; i < first + restored_counts_[static_cast<std::size_t>(decomposition.rank())]; ++i)
+  // The writer's sub-boxes must be these: its rows within one sub-box of this rank's region
+  // (the next migration delivers them), else every rank takes the particles it owns. The
+  // restored state is the same on every rank, so every rank takes the same branch.
+  const auto near = [&decomposition, this](const Vec3 &x) {
+    for (int a = 0; a < 3; ++a) {
+      const double w = decomposition.sub_hi()[a] - decomposition.sub_lo()[a];
+      bool ok = false;
+      for (int image = -1; image <= 1 && !ok; ++image) {
+        if (image != 0 && !settings_.box.periodic[a]) continue;
+        const double xa = x[a] + image * settings_.box.length(a);
+        ok = xa >= decomposition.region_lo()[a] - w && xa < decomposition.region_hi()[a] + w;
+      }
+      if (!ok) return false;
+    }
+    return true;
+  };
+  bool rows_of_the_writer = restored_ && restored_counts_.size() == ranks &&
+                            written == static_cast<std::int64_t>(particles_.size());
+  if (rows_of_the_writer) {
+    long long far = 0;
+    for (std::int64_t i = first; i < first + restored_counts_[static_cast<std::size_t>(decomposition.rank())]; ++i) {
       keep.push_back(static_cast<std::uint32_t>(i));
-  else
+      far += !near(particles_.position[static_cast<std::size_t>(i)]);
+    }
+    rows_of_the_writer = decomposition.sum(far) == 0;
+  }
+  if (!rows_of_the_writer) {
+    keep.clear();
     for (std::size_t i = 0; i < particles_.size(); ++i)
       if (decomposition.owns(particles_.position[i])) keep.push_back(static_cast<std::uint32_t>(i));
+  }
   keep_particles(keep);
   if (decomposition.rank() != 0) wall_reflections_ = 0; // each rank counts its own from here
   restored_counts_.clear();
