@@ -74,10 +74,11 @@ def test_movable_stages_start(isphdem, tmp_path):
 
 @pytest.fixture(scope="module")
 def stage3(isphdem_module, tmp_path_factory):
-    """Stage 3 at the default settings of cases/breakwater/run.sh (dt 2e-3 s, 80 DEM steps of
-    2.5e-5 s each): hold 0.5 s, release 1 s. ~10-40 min on this machine, by its load."""
+    """Stage 3 at the default settings of cases/breakwater/run.sh (dt 1e-3 s, 40 DEM steps of
+    2.5e-5 s each: on the dense mound the grains' explicit drag flips sign every step and grows
+    at dt 2e-3 s): hold 0.5 s, release 1 s. ~20-60 min on this machine, by its load."""
     tmp = tmp_path_factory.mktemp("stage3")
-    run_script(isphdem_module, CASE, tmp, variables=dict(MOVABLE, out="out", dt=2e-3, every=80,
+    run_script(isphdem_module, CASE, tmp, variables=dict(MOVABLE, out="out", dt=1e-3, every=40,
                                                           dump_every=10), timeout=4 * 3600)
     geometry = json.loads((ROOT / "cases" / "breakwater" / "geometry.json").read_text())
     summary = stages.summarise(tmp / "log.run", tmp / "out", geometry, dt_dem=2.5e-5)
