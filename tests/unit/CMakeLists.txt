@@ -35,8 +35,8 @@ set(ISPH_FLUID_MPI_TEST_SOURCES ${ISPH_MPI_TEST_SOURCES})
 list(FILTER ISPH_FLUID_MPI_TEST_SOURCES INCLUDE REGEX "/test_fluid_[^/]*\\.cpp$")
 list(FILTER ISPH_MPI_TEST_SOURCES EXCLUDE REGEX "/test_fluid_[^/]*\\.cpp$")
 set(isph_mpi_timeout 120)
-# At 4 ranks on a 2-core machine the fluid suite runs oversubscribed (4 x the work of one rank
-# on 2 cores, beside ctest's other job): 5-10 min; 600 s was exceeded under load.
+# At 4 ranks on a 2-core machine the fluid suite runs oversubscribed: 31 s alone, but 656 s when
+# another process took a core (the spinning ranks starve); 600 s was exceeded that way.
 set(isph_fluid_mpi_timeout 1500)
 foreach(suite isph_mpi isph_fluid_mpi)
   string(TOUPPER ${suite} SUITE)
