@@ -192,14 +192,12 @@ def solve(geometry, dx, resistance=None, tol=1e-10, max_iterations=200):
     h = head_for(conductivity)
     if resistance is not None:
         scale = abs(g["h_sea"] - g["h_harbour"])
-        for _ in range(max_iterations):
+        for iteration in range(max_iterations):
             grad = gradient_of(h)
-            # the geometric mean of the old and the new conductivity damps the iteration
+            # the geometric mean of the old and the new conductivity damps the iteration (the
+            # first takes the law's conductivity of the Laplace head as it is)
             target = seepage_conductivity(resistance, np.hypot(grad[0], grad[1]))
-            if np.all(conductivity == 1.0):
-                conductivity = target
-            else:
-                conductivity = np.sqrt(conductivity * target)
+            conductivity = target if iteration == 0 else np.sqrt(conductivity * target)
             h_new = head_for(conductivity)
             change = np.abs(h_new - h).max()
             h = h_new

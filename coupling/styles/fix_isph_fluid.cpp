@@ -1,5 +1,4 @@
 #include "fix_isph_fluid.h"
-#include "fix_isph_porous.h"
 #include "fluid_decomposition.h"
 
 #include "isph/checkpoint.h"
@@ -501,11 +500,7 @@ void FixIsphFluid::report_settings() {
     out << "  turbulence: Smagorinsky eddy viscosity in Eq. (5), nu_T = (Cs r0)^2 |S|, Cs " << s.smagorinsky
         << (s.viscosity > 0.0 ? "" : " (inactive: nu = 0 turns the viscous term off)") << "\n";
   // The other effects, each once: the coupling fixes (in the order they joined) and level control.
-  for (const auto *c : couplers_) {
-    out << "  " << c->effect();
-    if (dynamic_cast<const FixIsphPorous *>(c)) out << ", alpha " << s.alpha << ", beta " << s.beta;
-    out << "\n";
-  }
+  for (const auto *c : couplers_) out << "  " << c->effect() << "\n";
   for (const auto &zone : s.levels)
     out << "  level control: water between " << zone.lo << " and " << zone.hi << " held at " << zone.level
         << (zone.rate != 0.0 ? " rising at " + std::to_string(zone.rate) + " to " + std::to_string(zone.level_max) : std::string())
@@ -627,13 +622,17 @@ void FixIsphFluid::write_checkpoint() {
   const fs::path link(checkpoint_path_);
   const fs::path folder = link.string() + "." + std::to_string(step);
   const std::string prefix = "fix isph/fluid: checkpoint: ";
-  // Every rank takes rank 0's verdict, so a failure stops all of them with the same message.
+  // Every rank takes the verdict of the lowest rank that failed (rank 0 alone where only it
+  // works on the files), so a failure stops all of them with the same message.
   auto agree = [&](std::string failure) {
+    int first = failure.empty() ? comm->nprocs : comm->me;
+    MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, world);
+    if (first == comm->nprocs) return;
     int length = static_cast<int>(failure.size());
-    MPI_Bcast(&length, 1, MPI_INT, 0, world);
+    MPI_Bcast(&length, 1, MPI_INT, first, world);
     failure.resize(static_cast<std::size_t>(length));
-    MPI_Bcast(failure.data(), length, MPI_CHAR, 0, world);
-    if (!failure.empty()) error->all(FLERR, (prefix + failure).c_str());
+    MPI_Bcast(failure.data(), length, MPI_CHAR, first, world);
+    error->all(FLERR, (prefix + failure).c_str());
   };
   std::string failure;
   if (comm->me == 0) {
@@ -653,24 +652,13 @@ void FixIsphFluid::write_checkpoint() {
     LAMMPS_NS::WriteRestart writer(lmp); // the class behind write_restart, without its init()
     writer.write(name.data());
   }
-  // Decomposed: every rank writes its owned particles into the one file (collective); rank 0
-  // then reports the failure of the lowest rank that failed. Replicated: rank 0 writes.
-  const bool decomposed = solver_->decomposed();
-  if (decomposed || comm->me == 0) {
+  // Decomposed: every rank writes its owned particles into the one file (collective).
+  // Replicated: rank 0 writes.
+  if (solver_->decomposed() || comm->me == 0) {
     try {
       isph::write_checkpoint((folder / "fluid.h5").string(), *solver_, step);
     } catch (const std::exception &e) {
       failure = e.what();
-    }
-  }
-  if (decomposed) {
-    int first = failure.empty() ? comm->nprocs : comm->me;
-    MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, world);
-    if (first < comm->nprocs && first != 0) {
-      int length = static_cast<int>(failure.size());
-      MPI_Bcast(&length, 1, MPI_INT, first, world);
-      failure.resize(static_cast<std::size_t>(length));
-      MPI_Bcast(failure.data(), length, MPI_CHAR, first, world);
     }
   }
   agree(failure);

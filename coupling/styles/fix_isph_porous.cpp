@@ -14,6 +14,7 @@
 #include "neighbor.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -265,6 +266,12 @@ std::string FixIsphPorous::effect() const {
                      " (porosity Eq. (32)-(34), (45); drag Eq. (9)-(12), (43)-(44); buoyancy Eq. (38); exchange " +
                      (options_.exchange == isph::GrainExchange::pairwise ? "pairwise" : "paper") + ")";
   if (options_.porosity_floor > 0.0) line += ", porosity floor " + std::to_string(options_.porosity_floor);
+  if (fluid_) { // the resistance's coefficients are the fluid's (Eq. (7)-(8) in Eq. (9))
+    const auto &s = fluid_->solver().settings();
+    char coefficients[64];
+    std::snprintf(coefficients, sizeof coefficients, ", alpha %g, beta %g", s.alpha, s.beta);
+    line += coefficients;
+  }
   return line;
 }
 

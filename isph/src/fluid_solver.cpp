@@ -695,10 +695,7 @@ void FluidSolver::keep_particles(const std::vector<std::uint32_t> &keep) {
     field.resize(keep.size());
   };
   rows(medium_porosity_);
-  rows(pressure_gradient_);
-  rows(piezo_head_);
-  rows(hydraulic_gradient_);
-  rows(eddy_viscosity_);
+  each_step_output([&rows](auto &field, int) { rows(field); });
   particles_.reorder(keep);
   particles_.resize(keep.size());
 }
@@ -1717,23 +1714,16 @@ void FluidSolver::control_levels() {
     if (changed) return;
     changed = true;
     const std::size_t n = particles_.size(), n_owned = owned();
-    std::vector<double> sized = {double(!piezo_head_.empty()), double(!hydraulic_gradient_.empty()),
-                                 double(!pressure_gradient_.empty()), double(!eddy_viscosity_.empty())};
+    std::vector<double> sized(follow.size(), 0.0);
+    each_step_output([&sized](auto &field, int k) { sized[k] = double(!field.empty()); });
     sum(sized);
-    for (std::size_t k = 0; k < 4; ++k) follow[k] = sized[k] > 0.0;
-    if (D && D->has_ghosts()) {
-      decomposition_->drop_ghosts(particles_);
-      const auto trim = [n, n_owned](auto &field) { if (field.size() == n) field.resize(n_owned); };
-      trim(piezo_head_);
-      trim(hydraulic_gradient_);
-      trim(pressure_gradient_);
-      trim(eddy_viscosity_);
-    }
-    const auto fit = [n_owned](auto &field, bool used) { if (used) field.resize(n_owned); };
-    fit(piezo_head_, follow[0]);
-    fit(hydraulic_gradient_, follow[1]);
-    fit(pressure_gradient_, follow[2]);
-    fit(eddy_viscosity_, follow[3]);
+    for (std::size_t k = 0; k < follow.size(); ++k) follow[k] = sized[k] > 0.0;
+    const bool ghosts = D && D->has_ghosts();
+    if (ghosts) decomposition_->drop_ghosts(particles_);
+    // The owned rows: the ghosts' dropped, and a field this rank had not sized yet sized.
+    each_step_output([&](auto &field, int k) {
+      if ((ghosts && field.size() == n) || follow[k]) field.resize(n_owned);
+    });
   };
   for (std::size_t z = 0; z < s.levels.size(); ++z) {
     const LevelZone &zone = s.levels[z];

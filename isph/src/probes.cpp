@@ -18,9 +18,13 @@ namespace {
 void reduce_sum(const FluidSolver &solver, std::vector<double> &values) {
   if (const Decomposition *d = solver.decomposition()) d->sum(values);
 }
-double reduce_max(const FluidSolver &solver, double value) {
+// Element-wise maxima over the ranks, in one reduction.
+void reduce_max(const FluidSolver &solver, std::vector<double> &values) {
   const Decomposition *d = solver.decomposition();
-  return d ? d->max(value) : value;
+  if (!d) return;
+  for (double &v : values) v = -v;
+  d->min(values);
+  for (double &v : values) v = -v;
 }
 } // namespace
 
@@ -84,8 +88,8 @@ double surface_elevation(const FluidSolver &solver, double x) {
       line[k].push_back(j);
       if (p.kind[j] == Kind::fluid) top[k] = std::max(top[k], p.position[j][up]);
     }
-    top[k] = reduce_max(solver, top[k]);
   }
+  reduce_max(solver, top);
   // Walls count up to the water's top only: a side wall or a body piercing the surface is not
   // water above it. The search starts r_e above the highest particle a line keeps.
   std::vector<double> start(static_cast<std::size_t>(lines), lowest);
@@ -97,8 +101,8 @@ double surface_elevation(const FluidSolver &solver, double x) {
                                  }),
                   members.end());
     for (std::size_t j : members) start[k] = std::max(start[k], p.position[j][up] + re);
-    start[k] = reduce_max(solver, start[k]);
   }
+  reduce_max(solver, start);
   // The concentration C = sum_j V_j W / C_lattice at the samples z = start - m step down to the
   // floor, line after line, summed over the ranks in one reduction.
   std::vector<std::size_t> first(static_cast<std::size_t>(lines) + 1, 0);

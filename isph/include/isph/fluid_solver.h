@@ -285,6 +285,15 @@ private:
   double measure_level(const LevelZone &zone, std::vector<std::size_t> *members) const;
   void control_levels();
   void keep_particles(const std::vector<std::uint32_t> &keep);
+  // f(field, k) for each per-particle output of the last step that must follow the particles
+  // when they are added, removed or reordered: k = 0 piezo head, 1 hydraulic gradient,
+  // 2 pressure gradient, 3 eddy viscosity.
+  template <class F> void each_step_output(F &&f) {
+    f(piezo_head_, 0);
+    f(hydraulic_gradient_, 1);
+    f(pressure_gradient_, 2);
+    f(eddy_viscosity_, 3);
+  }
 
   FluidSettings settings_;
   CubicSplineKernel kernel_;
