@@ -39,9 +39,13 @@ FixIsphWall::FixIsphWall(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg
         error->all(FLERR, "fix isph/wall: keyword 'added_mass' expects c >= 0");
     } else if (key == "added_mass") {
       error->all(FLERR, "fix isph/wall: keyword 'added_mass' expects c >= 0");
+    } else if (key == "body" && k + 1 < narg) {
+      body_id_ = arg[++k];
+    } else if (key == "body") {
+      error->all(FLERR, "fix isph/wall: keyword 'body' expects group-ID");
     } else {
-      error->all(FLERR,
-                 ("fix isph/wall: unknown keyword '" + key + "' (known: fluid, added_mass)").c_str());
+      error->all(FLERR, ("fix isph/wall: unknown keyword '" + key +
+                         "' (known: fluid, added_mass, body)").c_str());
     }
   }
   vector_flag = 1;
@@ -63,6 +67,15 @@ int FixIsphWall::setmask() { return LAMMPS_NS::FixConst::FINAL_INTEGRATE; }
 
 void FixIsphWall::init() {
   fluid_ = join_fluid(lmp, fluid_id_, "isph/wall", this, &fluid_found_id_);
+  if (!body_id_.empty()) {
+    const int body = group->find(body_id_.c_str());
+    if (body < 0) error->all(FLERR, ("fix isph/wall: body group '" + body_id_ + "' does not exist").c_str());
+    body_bit_ = group->bitmask[body];
+    body_group_ = body;
+  } else {
+    body_bit_ = groupbit;
+    body_group_ = igroup;
+  }
   // The forces must be complete (and scaled) before fix rigid sums them in its final_integrate.
   const int me = modify->find_fix(id);
   for (int i = 0; i < me; ++i) {
@@ -120,7 +133,15 @@ void FixIsphWall::before_fluid_step(isph::FluidSolver &solver) {
     for (std::size_t k = 0; k < tags_.size(); ++k) member_[tags_[k]] = k;
     force_.assign(tags_.size(), isph::Vec3());
     acceleration_.assign(tags_.size(), isph::Vec3());
-    group_mass_ = group->mass(igroup);
+    group_mass_ = group->mass(body_group_);
+    int outside = 0;
+    for (int i = 0; i < atom->nlocal; ++i)
+      outside += (atom->mask[i] & groupbit) && !(atom->mask[i] & body_bit_);
+    int outside_all = 0;
+    MPI_Allreduce(&outside, &outside_all, 1, MPI_INT, MPI_SUM, world);
+    if (outside_all > 0)
+      throw std::runtime_error("isph/wall: " + std::to_string(outside_all) +
+                               " atoms of the group are not in the body group '" + body_id_ + "'");
     const double volume = static_cast<double>(tags_.size()) *
                           std::pow(r0, solver.settings().dimension);
     base_mass_ = added_mass_ * solver.settings().density * volume;
@@ -193,16 +214,23 @@ void FixIsphWall::final_integrate() { apply_forces(); }
 void FixIsphWall::apply_forces() { apply_forces(force_, mass_ratio_); }
 
 // f_k <- (f_k + F_k^n) / (1 + s), mu_k = s m_k: the atom's share of the body equation
-// (m + M_s) a = F_other + F^n (header).
+// (m + M_s) a = F_other + F^n (header); over every atom of the body (keyword body: a caisson
+// whose contact spheres carry its mass and whose wall particles carry none), torques too, so
+// the body's inertia is (1 + s) I.
 void FixIsphWall::apply_forces(const std::vector<isph::Vec3> &forces, double mass_ratio) {
   double **f = atom->f;
+  double **torque = atom->torque_flag ? atom->torque : nullptr;
   const double scale = 1.0 / (1.0 + mass_ratio);
   for (int i = 0; i < atom->nlocal; ++i) {
-    if (!(atom->mask[i] & groupbit)) continue;
-    const auto it = member_.find(atom->tag[i]);
-    if (it == member_.end()) continue;
-    const isph::Vec3 force = it->second < forces.size() ? forces[it->second] : isph::Vec3();
+    if (!(atom->mask[i] & body_bit_)) continue;
+    isph::Vec3 force;
+    if (atom->mask[i] & groupbit) {
+      const auto it = member_.find(atom->tag[i]);
+      if (it != member_.end() && it->second < forces.size()) force = forces[it->second];
+    }
     for (int a = 0; a < 3; ++a) f[i][a] = (f[i][a] + force[a]) * scale;
+    if (torque)
+      for (int a = 0; a < 3; ++a) torque[i][a] *= scale;
   }
   refresh_atom_array();
 }
@@ -222,7 +250,8 @@ void FixIsphWall::refresh_atom_array() {
 std::string FixIsphWall::effect() const {
   return "moving walls: group " + std::string(group->names[igroup]) +
          " (impermeable, pressure force Eq. (52) back to the atoms; artificial added mass " +
-         std::to_string(added_mass_) + " rho_f V)";
+         std::to_string(added_mass_) + " rho_f V" +
+         (body_id_.empty() ? std::string() : ", scaled body " + body_id_) + ")";
 }
 
 double FixIsphWall::compute_vector(int n) {

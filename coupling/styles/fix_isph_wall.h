@@ -1,4 +1,4 @@
-// fix ID group isph/wall [fluid fix-ID] [added_mass c]
+// fix ID group isph/wall [fluid fix-ID] [added_mass c] [body group-ID]
 //
 // Resolved coupling: the group's atoms (a caisson's spheres, a box) are moving wall particles of
 // the fluid of fix isph/fluid, impermeable, moving with the atoms. Each fluid step the water's
@@ -21,7 +21,10 @@
 // (a = 0) is unchanged. M_s = max(c rho_f V, M_a) with V = N r0^d the volume the N wall
 // particles stand for and M_a the fluid step's own estimate (FluidSolver::wall_added_mass).
 // Applied in final_integrate, after every other force of the step, so the fix must come before
-// fix rigid in the script.
+// fix rigid in the script. `body group-ID`: the scaled body is that group (the whole rigid body,
+// containing this fix's group): m is its mass and every force and torque on its atoms is
+// scaled, as for a caisson (liggghts_inputs/caisson.in) whose wall particles are massless and
+// whose contact spheres carry its mass. Default: the fix's own group.
 #pragma once
 
 #include "fix.h"
@@ -66,6 +69,8 @@ private:
   std::string fluid_id_;
   FixIsphFluid *fluid_ = nullptr;
   std::string fluid_found_id_; // ID of fluid_, a copy: fluid_ may be deleted before this fix
+  std::string body_id_;        // keyword body: the group scaled with the added mass
+  int body_bit_ = 0, body_group_ = 0;
   bool added_ = false;
   std::size_t block_ = 0;
   std::vector<int> tags_;                       // the block's atoms, sorted by ID

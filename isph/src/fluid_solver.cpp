@@ -1404,7 +1404,7 @@ double FluidSolver::wall_extension(std::size_t i, std::size_t j, const Vec3 &r, 
 // isph/wall): the pressure is linear in the wall velocity v_w^{n+1} = v_w + dt a_w of the Neumann
 // term above, so dF/da_w along axis a follows from one more solve of the step's PPE with the
 // right-hand side d(rhs)/d(v_w^{n+1} . e_a) (a unit velocity of the whole block), and the
-// force sum of sum_wall_forces differentiated the same way: M_a = -dt dF_a / dv_a. In a gap
+// force sum of sum_wall_forces (apparent volumes) differentiated the same way: M_a = -dt dF_a / dv_a. In a gap
 // (the water squeezed between a sinking block and the floor) it grows as the gap closes.
 void FluidSolver::estimate_added_mass(double dt) {
   ++effect_runs_.moving_walls;
@@ -1448,8 +1448,8 @@ void FluidSolver::estimate_added_mass(double dt) {
           const Vec3 r = nb.r_ij(i, j);
           const double dext = -rho * beta_[i] / dt * r[a];
           const double volume_j = nb.mass(i, j) / operator_density(j);
-          dF += nb.grad_W(i, j, r)[a] *
-                (particles_.mass[i] / rho * volume_j * (2.0 * dp_i + dext) * inv_moment);
+          const double volume_i = particles_.mass[i] / (rho * particles_.porosity[i]);
+          dF += nb.grad_W(i, j, r)[a] * (volume_i * volume_j * (2.0 * dp_i + dext) * inv_moment);
         }
       }
       mass[a] = -dt * dF;
@@ -1579,12 +1579,18 @@ void FluidSolver::couple_grains() {
   }
 }
 
-// The pressure force of the water on each moving wall particle j: the reaction of the wall
-// terms of Eq. (29) on the water, sum_i (m_i / rho_f) V_j (p_i + p_j^ext) grad_i W_ij with the
-// wall pressure p_j^ext of the Neumann extension (top of this file). Summed over a body it is the
-// SPH surface integral of -p n dA, Eq. (52); it needs no normals or areas. Divided by the lattice
-// moment M (lattice_gradient_moment), which makes it exact for hydrostatic pressure on a lattice
-// (without, a submerged box feels 1.8 % less than its displaced weight at h = 1.2 r0).
+// The pressure force of the water on each moving wall particle j, Eq. (52): the SPH surface
+// integral of -p n dA, sum_i V_i V_j (p_i + p_j^ext) grad_i W_ij over the water particles i with
+// the wall pressure p_j^ext of the Neumann extension (top of this file); it needs no normals or
+// areas. V_i is the apparent volume m_i / (eps_i rho_f), Eq. (36), the volume the particle
+// stands for: in open water (eps = 1) this is the reaction of the wall terms of Eq. (29) on the
+// water, next to a porous medium the pore pressure acts on the whole face, as p_j a_j of
+// Eq. (52) does. With the true volume m_i / rho_f (the water's own share, eps p A) a caisson on
+// a rubble bed would feel only eps of its uplift: a 3 cm block resting on a bed of porosity 0.48
+// felt 5.5e3 dyn of pressure force instead of its displaced weight 2.65e4
+// (cases/caisson_drop/README.md). Divided by the lattice moment M (lattice_gradient_moment),
+// which makes it exact for hydrostatic pressure on a lattice (without, a submerged box feels
+// 1.8 % less than its displaced weight at h = 1.2 r0).
 void FluidSolver::sum_wall_forces(double dt) {
   const auto &s = settings_;
   const double inv_moment = 1.0 / lattice_moment_;
@@ -1601,7 +1607,8 @@ void FluidSolver::sum_wall_forces(double dt) {
       const Vec3 r = nb.r_ij(i, j);
       const double p_j = p_i + wall_extension(i, j, r, dt);
       const double volume_j = nb.mass(i, j) / operator_density(j);
-      force[j] += nb.grad_W(i, j, r) * (particles_.mass[i] / rho * volume_j * (p_i + p_j) * inv_moment);
+      const double volume_i = particles_.mass[i] / (rho * particles_.porosity[i]); // Eq. (36)
+      force[j] += nb.grad_W(i, j, r) * (volume_i * volume_j * (p_i + p_j) * inv_moment);
       any = true;
     }
   }

@@ -3,8 +3,9 @@ no water particle out of the domain or through a wall, the water volume within 1
 bound) and speeds and pressures below stated physical bounds. The default suite runs each at a
 coarse spacing; --full at the finest the suite affords. Other hard cases live beside: the splash
 (test_splash.py), the 20 000-step still tank (test_still_tank_long.py), fine sand at a dt = 8.4
-(tests/validation/test_fine_sand.py); the caisson (a heavy box) dropped onto a bed in water is
-the open strict xfail of tests/validation/test_floating_box.py."""
+(tests/validation/test_fine_sand.py). A heavy box dropped onto the impermeable floor is the open
+strict xfail of tests/validation/test_floating_box.py; dropped onto a rubble bed it is the caisson
+case here."""
 import math
 import sys
 
@@ -128,3 +129,46 @@ def test_bed_of_piped_spheres_driven_up(piped_bed):
                    "added-mass effect (README, 'Open')")
 def test_bed_of_piped_spheres_keeps_the_water_volume(piped_bed):
     check_fluid(piped_bed, (None, None, None), (None, None, None))
+
+
+def test_caisson_dropped_onto_a_rubble_bed(isphdem, tmp_path):
+    """A 3 cm block at the caisson's density (2.03 g/cm3, fix isph/wall + fix rigid) falls from
+    0.5 cm above the surface of water 6 cm deep onto a bed of 576 free rubble spheres 2 cm thick
+    (cases/caisson_drop): it enters the water at ~30 cm/s, lands on the bed at ~25 cm/s, the
+    water under it escapes through the pores, and it comes to rest on the bed."""
+    g, rho_f, b, r0, rho_box, t_end = 981.0, 1.0, 3.0, 0.5, 2.03, 1.0
+    H, drop, bed_top = 6.0, 0.5, 2.0
+    run_script(isphdem, ROOT / "cases" / "caisson_drop" / "in.caisson_drop", tmp_path, variables={
+        "inputs": ROOT / "liggghts_inputs", "t_end": t_end, "oe": 20, "out": "out"})
+    thermo, last, drift = check_fluid(tmp_path, (None, None, 0.0), (None, None, None))
+    log = (tmp_path / "log.run").read_text(errors="replace")
+    last_loop = [line for line in log.splitlines() if line.startswith("Loop time")][-1]
+    assert "with 792 atoms" in last_loop  # the block's 216 and the bed's 576: none lost
+    p_max = max(float(np.abs(isph_output.read_step(path)["pressure"]).max())
+                for _, _, path in isph_output.list_steps(tmp_path / "out"))
+    speed = float(thermo["water[4]"].max())
+    late = thermo["Time"] >= t_end - 0.4
+    bottom, rest = thermo["zb"][late], np.abs(thermo["vz"][late]).max()
+    force = float(thermo["walls[3]"][late].mean())
+    weight = rho_f * g * b ** 3  # the water the submerged block displaces
+    # No water inside the block at the end: its wall particles fill the box [zb, zb + b].
+    x = last["position"][last["kind"] == 0]
+    lo, hi = 0.5 * (6.0 - b), 0.5 * (6.0 + b)
+    inside = ((x[:, 0] > lo + 0.5 * r0) & (x[:, 0] < hi - 0.5 * r0) & (x[:, 1] > lo + 0.5 * r0) &
+              (x[:, 1] < hi - 0.5 * r0) & (x[:, 2] > bottom[-1] + 0.5 * r0) &
+              (x[:, 2] < bottom[-1] + b - 0.5 * r0))
+    print(f"caisson drop: volume drift {100 * drift:.3f} %, max water speed {speed:.1f} cm/s, max |p| "
+          f"{p_max:.0f} dyn/cm2; at rest bottom {bottom.min():.3f}..{bottom.max():.3f} cm (bed top "
+          f"{bed_top}), |v_z| <= {rest:.3f} cm/s, pressure force {force:.4g} dyn = "
+          f"{force / weight:.4f} of the displaced weight")
+    assert not inside.any()
+    # The water squeezed from under the block runs out faster than the block falls, but not
+    # faster than twice the block's free-fall speed from its start to the bed (94 cm/s).
+    assert speed < 2 * math.sqrt(2 * g * (H + drop - bed_top))
+    # Pressures below five times the hydrostatic pressure at the floor under the block's top.
+    assert p_max < 5 * rho_f * g * (H + b)
+    # At rest on the bed: the bottom face within one spacing of the bed's top, still.
+    assert np.abs(bottom - bed_top).max() < r0 and rest < 0.2
+    # The pore water's pressure acts on the whole bottom face (Eq. (52)): the submerged block
+    # feels its displaced weight, within 5 % (the water above it still moves at up to 9 cm/s).
+    assert abs(force / weight - 1.0) < 0.05

@@ -38,15 +38,25 @@ def test_light_box_floats_at_its_draft(isphdem, tmp_path):
     assert spin < 0.1
 
 
-@pytest.mark.xfail(strict=True, reason="open: the water squeezed between the block and the floor "
-                   "(particles trapped between the wall layers) throws the block off the floor; "
-                   "cases/floating_box/README.md")
 def test_heavy_box_sinks_to_the_floor(isphdem, tmp_path):
-    t_end = 1.0
-    proc = run_script(isphdem, CASE, tmp_path, check=False,
-                      variables={"inputs": INPUTS, "rho_box": 2.0, "t_end": t_end})
-    assert proc.returncode == 0, "the run stopped (atoms of the block lost)"
+    rho_box, t_end = 2.0, 1.0
+    run_script(isphdem, CASE, tmp_path,
+               variables={"inputs": INPUTS, "rho_box": rho_box, "t_end": t_end})
     thermo = read_thermo(tmp_path / "log.run")
+    assert thermo["Step"][-1] == round(t_end / 1e-4)
     late = thermo["Time"] >= t_end - 0.5
-    # resting on the floor: the bottom face within one spacing of z = 0 all along
-    assert np.abs(thermo["zb"][late]).max() < R0
+    bottom, speed = thermo["zb"][late], np.abs(thermo["vz"][late]).max()
+    spin = np.abs(thermo["wx"][late]).max()
+    # Resting on the floor, the water squeezed out from under it: only the pressure on its top
+    # face pushes, down, at the depth of the top under the level the sunk block raised.
+    level = H + B ** 3 / (L * L)
+    expected = -RHO_F * 981.0 * (level - B) * B * B
+    force = float(thermo["walls[3]"][late].mean())
+    print(f"heavy box: bottom {bottom.min():.4f}..{bottom.max():.4f} cm, |v_z| <= {speed:.3f} cm/s, "
+          f"|omega_x| <= {spin:.3f} 1/s, pressure force {force:.4g} dyn (top face only {expected:.4g}: "
+          f"{force / expected:.4f})")
+    assert np.abs(bottom).max() < R0  # on the floor, within one spacing, all along
+    assert speed < 0.2 and spin < 0.1  # at rest, as the floating one
+    # Within 5 %: the free-surface particles place the level to ~r0/4 (3.3 % of the top's depth)
+    # and the force still swings by +-2 % as the water settles.
+    assert abs(force / expected - 1.0) < 0.05
