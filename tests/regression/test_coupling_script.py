@@ -38,6 +38,10 @@ def run_scene(isphdem, tmp_path, coupling, fluid=FLUID, communicate=CUTOFF, np=1
     ("fix c all isph/porous fluid other", FLUID, 1, "no fix isph/fluid with ID 'other'"),
     ("fix c all isph/wall", "", 1, "fix isph/wall: needs a fix isph/fluid defined before the run"),
     ("fix c all isph/wall size 2", FLUID, 1, "fix isph/wall: unknown keyword 'size'"),
+    ("fix c all isph/wall body", FLUID, 1, "fix isph/wall: keyword 'body' expects group-ID"),
+    ("fix c all isph/wall body hull", FLUID, 1, "fix isph/wall: body group 'hull' does not exist"),
+    ("group hull id 2\nfix c all isph/wall body hull", FLUID, 1,
+     "isph/wall: 1 atoms of the group are not in the body group 'hull'"),
 ])
 def test_bad_input_is_refused_with_a_clear_message(isphdem, tmp_path, coupling, fluid, np, message):
     proc = run_scene(isphdem, tmp_path, coupling, fluid=fluid, np=np)
