@@ -17,6 +17,7 @@ SHORT = {
     "dambreak3d": {"n": 10, "steps": 2},
     "dambreak_porous": {"t_end": 0.002},
     "floating_box": {"t_end": 0.003, "inputs": str(ROOT / "liggghts_inputs")},
+    "caisson_drop": {"t_end": 0.003, "inputs": str(ROOT / "liggghts_inputs")},
     "darcy_channel": {"cycles": 0.02},
     "porous_channel": {"t_end": 0.006},
     "hydrostatic": {"t_end": 0.005},
