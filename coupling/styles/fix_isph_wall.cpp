@@ -69,7 +69,8 @@ void FixIsphWall::init() {
   fluid_ = join_fluid(lmp, fluid_id_, "isph/wall", this, &fluid_found_id_);
   if (!body_id_.empty()) {
     const int body = group->find(body_id_.c_str());
-    if (body < 0) error->all(FLERR, ("fix isph/wall: body group '" + body_id_ + "' does not exist").c_str());
+    if (body < 0)
+      error->all(FLERR, ("fix isph/wall: body group '" + body_id_ + "' does not exist").c_str());
     body_bit_ = group->bitmask[body];
     body_group_ = body;
   } else {

@@ -1404,8 +1404,9 @@ double FluidSolver::wall_extension(std::size_t i, std::size_t j, const Vec3 &r, 
 // isph/wall): the pressure is linear in the wall velocity v_w^{n+1} = v_w + dt a_w of the Neumann
 // term above, so dF/da_w along axis a follows from one more solve of the step's PPE with the
 // right-hand side d(rhs)/d(v_w^{n+1} . e_a) (a unit velocity of the whole block), and the
-// force sum of sum_wall_forces (apparent volumes) differentiated the same way: M_a = -dt dF_a / dv_a. In a gap
-// (the water squeezed between a sinking block and the floor) it grows as the gap closes.
+// force sum of sum_wall_forces (apparent volumes) differentiated the same way:
+// M_a = -dt dF_a / dv_a. In a gap (the water squeezed between a sinking block and the floor) it
+// grows as the gap closes.
 void FluidSolver::estimate_added_mass(double dt) {
   ++effect_runs_.moving_walls;
   const auto &s = settings_;
