@@ -1443,13 +1443,13 @@ void FluidSolver::estimate_added_mass(double dt) {
       for (std::size_t i = 0; i < particles_.size(); ++i) {
         if (particles_.kind[i] != Kind::fluid) continue;
         const double dp_i = ppe_row_[i] >= 0 ? dp[ppe_row_[i]] : 0.0;
+        const double volume_i = particles_.mass[i] / operator_density(i);
         for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
           const auto j = neighbours_[k];
           if (block_of[j] != static_cast<std::int64_t>(b)) continue;
           const Vec3 r = nb.r_ij(i, j);
           const double dext = -rho * beta_[i] / dt * r[a];
           const double volume_j = nb.mass(i, j) / operator_density(j);
-          const double volume_i = particles_.mass[i] / (rho * particles_.porosity[i]);
           dF += nb.grad_W(i, j, r)[a] * (volume_i * volume_j * (2.0 * dp_i + dext) * inv_moment);
         }
       }
@@ -1593,22 +1593,20 @@ void FluidSolver::couple_grains() {
 // which makes it exact for hydrostatic pressure on a lattice (without, a submerged box feels
 // 1.8 % less than its displaced weight at h = 1.2 r0).
 void FluidSolver::sum_wall_forces(double dt) {
-  const auto &s = settings_;
   const double inv_moment = 1.0 / lattice_moment_;
   const Neighbourhood nb = neighbourhood();
-  const double rho = s.density;
   std::vector<Vec3> force(particles_.size());
   bool any = false;
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     const double p_i = particles_.pressure[i];
+    const double volume_i = particles_.mass[i] / operator_density(i); // Eq. (36)
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
       if (particles_.kind[j] != Kind::moving_wall) continue;
       const Vec3 r = nb.r_ij(i, j);
       const double p_j = p_i + wall_extension(i, j, r, dt);
       const double volume_j = nb.mass(i, j) / operator_density(j);
-      const double volume_i = particles_.mass[i] / (rho * particles_.porosity[i]); // Eq. (36)
       force[j] += nb.grad_W(i, j, r) * (volume_i * volume_j * (p_i + p_j) * inv_moment);
       any = true;
     }
