@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The breakwater's default job (scripts/run, or scripts/run breakwater with no -var): stage 1
-# (fixed mound, ~3 min) and stage 3 (movable mound and caisson with piping: held 0.5 s, then
-# released for 0.5 s; 963-1035 s measured for the whole job), side by side on one core each, each in its own output folder of
-# the working directory, then their plots. The deck's own default runs 1 s after the release.
+# (fixed mound, ~3 min) and stage 3 (movable mound and caisson with piping: held 0.35 s,
+# consolidated 0.15 s, then released for 0.5 s), side by side on one core each, each in its own
+# output folder of the working directory, then their plots. The deck's own default runs 1 s
+# after the release.
 #   cases/breakwater/run.sh ISPHDEM          (cwd: the run folder, e.g. runs/breakwater)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)

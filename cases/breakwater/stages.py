@@ -80,9 +80,18 @@ def piping_front(out_dir, dt_dem, levels=(0.05, 0.5)):
     return np.array(rows)
 
 
+def release_time(log_path):
+    """The time the deck printed as the release ("breakwater: released at t = T s"), or None
+    (a log of before the consolidation phase: the release is the run after the hold)."""
+    for line in open(log_path, errors="replace"):
+        if line.startswith("breakwater: released at t = "):
+            return float(line.split("=")[1].split()[0])
+    return None
+
+
 def hold_and_release(log_path):
-    """The thermo of a stage-2 or stage-3 run: (hold, release), the release's runs of 0.05 s
-    joined into one table (column -> array)."""
+    """The thermo of a stage-2 or stage-3 run: (hold, release), each joined into one table
+    (column -> array): the hold with the consolidation, and the release's runs of 0.05 s."""
     blocks = []
     for k in range(1000):
         try:
@@ -91,9 +100,19 @@ def hold_and_release(log_path):
             break
         if "rotation" in block:
             blocks.append(block)
-    hold, release = blocks[0], blocks[1:]
-    joined = {name: np.concatenate([b[name] for b in release]) for name in release[-1]}
-    return hold, joined
+    t_release = release_time(log_path)
+    if t_release is None:
+        before, after = blocks[:1], blocks[1:]
+    else:
+        # a thermo block's first row is the state its run starts from
+        before = [b for b in blocks if b["Time"][0] < t_release - 1e-9]
+        after = [b for b in blocks if b["Time"][0] >= t_release - 1e-9]
+    if not after:
+        raise ValueError(f"{log_path}: no thermo after the release")
+
+    def join(part):
+        return {name: np.concatenate([b[name] for b in part]) for name in part[-1]}
+    return join(before), join(after)
 
 
 def summarise(log_path, out_dir, geometry, dt_dem):

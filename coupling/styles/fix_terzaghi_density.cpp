@@ -379,12 +379,12 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
   std::vector<isph::Vec3> position(all.position);
   std::vector<double> volume(n);
   std::vector<bool> was_piping(n, false);
-  std::vector<std::uint8_t> active(n, 0);
+  std::vector<std::uint8_t> wanted(n, 0); // the group's own spheres; their images are not
   for (std::size_t k = 0; k < n; ++k) {
     volume[k] = sphere_volume(all.radius[k]);
     if (all.in_subgroup[k]) {
       was_piping[k] = spheres_[all.tag[k]].state.piping;
-      active[k] = 1;
+      wanted[k] = 1;
     }
   }
   const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
@@ -407,19 +407,12 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
           position.push_back(x);
           volume.push_back(volume[k]);
           was_piping.push_back(was_piping[k]);
-          active.push_back(0);
+          wanted.push_back(0);
         }
       }
-  isph::Box box;
-  box.lo = box.hi = position.empty() ? isph::Vec3() : position.front();
-  for (const auto &x : position)
-    for (int a = 0; a < 3; ++a) {
-      box.lo[a] = std::min(box.lo[a], x[a]);
-      box.hi[a] = std::max(box.hi[a], x[a]);
-    }
-  isph::NeighbourList list;
-  if (!position.empty()) list.build(position, box, re, box.lo, box.hi, &active);
-  const isph::NeighbourQuery near = isph::candidates_from(list);
+  // Eq. (62)-(63) for all spheres in one pass over the pairs.
+  const std::vector<isph::SurfaceNormal> normals =
+      isph::surface_normals(position, volume, was_piping, w, min_resultant_, &wanted);
 
   const auto &s = solver.settings();
   const isph::Vec3 up = s.gravity * (-1.0 / isph::norm(s.gravity));
@@ -433,8 +426,7 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
     Sphere &sp = spheres_[all.tag[k]];
     const double eps = c.porosity[k];
     sp.gradient = c.hydraulic_gradient[k]; // Eq. (58)
-    const isph::SurfaceNormal sn =
-        isph::surface_normal(k, position, volume, was_piping, w, near, min_resultant_);
+    const isph::SurfaceNormal &sn = normals[k];
     sp.normal = sn.defined ? sn.normal : up; // Eq. (62); inside the bed Eq. (60)
     sp.outflow = -isph::dot(sp.gradient, sp.normal);
     const bool wet = eps < 1.0; // no water reaches the sphere: no seepage, no test

@@ -1,6 +1,7 @@
 #include "isph/terzaghi.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -52,6 +53,103 @@ SurfaceNormal surface_normal(std::size_t i, const std::vector<Vec3> &position,
   if (gross > 0.0 && out.resultant >= min_resultant) {
     out.normal = -sum / length; // Eq. (62)
     out.defined = true;
+  }
+  return out;
+}
+
+std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
+                                           const std::vector<double> &volume,
+                                           const std::vector<bool> &piping,
+                                           const CubicSplineKernel &w, double min_resultant,
+                                           const std::vector<std::uint8_t> *wanted) {
+  const std::size_t n = position.size();
+  if (volume.size() != n || piping.size() != n || (wanted && wanted->size() != n))
+    throw std::invalid_argument("isph terzaghi: position, volume, piping and wanted sizes differ");
+  std::vector<SurfaceNormal> out(n);
+  if (n == 0) return out;
+  const double re = w.support(), re2 = re * re;
+
+  // Cells of side >= r_e / 2 over the points' bounding box (a pair within r_e lies at most two
+  // cells apart: 5^3 cells of (r_e/2)^3 hold 27 % of their points within r_e, 3^3 of r_e^3 15 %);
+  // items sorted by cell.
+  constexpr long reach = 2;
+  Vec3 lo = position[0], hi = position[0];
+  for (const Vec3 &x : position)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], x[a]);
+      hi[a] = std::max(hi[a], x[a]);
+    }
+  long cells[3];
+  for (int a = 0; a < 3; ++a)
+    cells[a] = std::max(1L, static_cast<long>((hi[a] - lo[a]) / (re / reach)));
+  auto cell_coord = [&](const Vec3 &x, int a) {
+    const double extent = hi[a] - lo[a] > 0.0 ? hi[a] - lo[a] : 1.0;
+    const long c = static_cast<long>((x[a] - lo[a]) / extent * cells[a]);
+    return std::min(std::max(c, 0L), cells[a] - 1);
+  };
+  const std::size_t ncell = static_cast<std::size_t>(cells[0] * cells[1] * cells[2]);
+  std::vector<std::size_t> cell_of(n), start(ncell + 1, 0), sorted(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 &x = position[i];
+    cell_of[i] = static_cast<std::size_t>(
+        (cell_coord(x, 2) * cells[1] + cell_coord(x, 1)) * cells[0] + cell_coord(x, 0));
+    ++start[cell_of[i] + 1];
+  }
+  for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
+  {
+    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) sorted[fill[cell_of[i]]++] = i;
+  }
+
+  std::vector<Vec3> sum(n);
+  std::vector<double> gross(n, 0.0);
+  auto want = [&](std::size_t i) { return !wanted || (*wanted)[i]; };
+  // The pair (i, j), i != j: grad W(x_j - x_i) V_j onto i when j is stable, and its opposite
+  // V_i onto j when i is (Eq. 63).
+  auto pair = [&](std::size_t i, std::size_t j) {
+    if (!want(i) && !want(j)) return;
+    const Vec3 r_ij = position[j] - position[i];
+    const double r2 = norm2(r_ij);
+    if (!(r2 < re2)) return;
+    const double r = std::sqrt(r2);
+    const double factor = w.gradient_factor(r);
+    const Vec3 g = r_ij * factor;
+    const double g_len = std::abs(factor) * r;
+    if (!piping[j]) {
+      sum[i] += g * volume[j];
+      gross[i] += g_len * volume[j];
+    }
+    if (!piping[i]) {
+      sum[j] -= g * volume[i];
+      gross[j] += g_len * volume[i];
+    }
+  };
+  for (long cz = 0; cz < cells[2]; ++cz)
+    for (long cy = 0; cy < cells[1]; ++cy)
+      for (long cx = 0; cx < cells[0]; ++cx) {
+        const std::size_t c = static_cast<std::size_t>((cz * cells[1] + cy) * cells[0] + cx);
+        for (std::size_t a = start[c]; a < start[c + 1]; ++a)
+          for (std::size_t b = a + 1; b < start[c + 1]; ++b) pair(sorted[a], sorted[b]);
+        // The cells "after" c within the reach (each pair of cells once).
+        for (long dz = 0; dz <= reach; ++dz)
+          for (long dy = -reach; dy <= reach; ++dy)
+            for (long dx = -reach; dx <= reach; ++dx) {
+              if (dz == 0 && (dy < 0 || (dy == 0 && dx <= 0))) continue;
+              const long nx = cx + dx, ny = cy + dy, nz = cz + dz;
+              if (nx < 0 || ny < 0 || nz >= cells[2] || nx >= cells[0] || ny >= cells[1]) continue;
+              const std::size_t d = static_cast<std::size_t>((nz * cells[1] + ny) * cells[0] + nx);
+              for (std::size_t a = start[c]; a < start[c + 1]; ++a)
+                for (std::size_t b = start[d]; b < start[d + 1]; ++b) pair(sorted[a], sorted[b]);
+            }
+      }
+  for (std::size_t i = 0; i < n; ++i) {
+    SurfaceNormal &o = out[i];
+    const double length = norm(sum[i]);
+    o.resultant = gross[i] > 0.0 ? length / gross[i] : 0.0;
+    if (gross[i] > 0.0 && o.resultant >= min_resultant) {
+      o.normal = -sum[i] / length; // Eq. (62)
+      o.defined = true;
+    }
   }
   return out;
 }

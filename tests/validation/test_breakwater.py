@@ -63,20 +63,25 @@ def test_pack_stage_runs(isphdem, tmp_path):
 def test_movable_stages_start(isphdem, tmp_path):
     # Stage 3 for a few steps of hold and of release: the packed mound is read, the caisson
     # built on its crest (fluid wall lattice and DEM shell in one rigid body), piping switched on.
-    run_script(isphdem, CASE, tmp_path, variables=dict(MOVABLE, t_hold=0.004, t_run=0.004, out="out",
-                                                     dump_every=2), timeout=900)
+    run_script(isphdem, CASE, tmp_path, variables=dict(MOVABLE, t_hold=0.004, t_consolidate=0.004,
+                                                     t_run=0.004, out="out", dump_every=2),
+               timeout=900)
     log = (tmp_path / "log.run").read_text(errors="replace")
     assert "caisson bottom face at z = " in log and "wall particles of fluid water" in log
     t = stages.thermo.read_thermo(tmp_path / "log.run")
     assert "pipe[7]" in t and np.isfinite(t["rotation"]).all()
     assert abs(t["settle"][-1]) < 0.05  # cm: 4 ms after the release the caisson has barely moved
+    # The consolidation ran between hold and release; the release time is read back from the log.
+    assert "breakwater: consolidated: caisson slide" in log
+    assert stages.release_time(tmp_path / "log.run") == pytest.approx(0.008, abs=1e-9)
 
 
 @pytest.fixture(scope="module")
 def stage3(isphdem_module, tmp_path_factory):
     """Stage 3 at the default settings of cases/breakwater/run.sh (dt 1e-3 s, 40 DEM steps of
     2.5e-5 s each: on the dense mound the grains' explicit drag flips sign every step and grows
-    at dt 2e-3 s): hold 0.5 s, release 1 s. ~20-60 min on this machine, by its load."""
+    at dt 2e-3 s): hold 0.35 s, consolidation 0.15 s, release 1 s. ~25-60 min on this machine,
+    by its load."""
     tmp = tmp_path_factory.mktemp("stage3")
     run_script(isphdem_module, CASE, tmp, variables=dict(MOVABLE, out="out", dt=1e-3, every=40,
                                                           dump_every=10), timeout=4 * 3600)
@@ -102,8 +107,9 @@ def test_stage3_piping_starts_harbour_side_and_spreads_seaward(stage3):
 
 
 @pytest.mark.full
-@pytest.mark.xfail(strict=True, reason="measured: the zones hold the sea level within 2.4 mm "
-                                       "(one particle per column per step); the issue asks 2 mm")
+@pytest.mark.xfail(strict=True, reason="measured: the zones hold the levels within 1.4 mm (sea) "
+                                       "and 2.1 mm (harbour; one particle per column per step); "
+                                       "the issue asks 2 mm")
 def test_stage3_levels_held(stage3):
     geometry, summary = stage3
     # The levels the zones hold (water volume over the zone's plan area) within the issue's

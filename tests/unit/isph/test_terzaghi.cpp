@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <stdexcept>
 #include <vector>
@@ -277,6 +278,49 @@ TEST(TerzaghiSurfaceNormal, CellListMatchesBruteForce) {
     ASSERT_EQ(a.defined, b.defined) << s;
     // Same terms, maybe summed in another order: 1e-12 is round-off.
     EXPECT_NEAR(norm(a.normal - b.normal), 0.0, 1e-12) << s;
+  }
+}
+
+TEST(TerzaghiSurfaceNormal, AllAtOnceMatchesOneByOne) {
+  // surface_normals (one pass over the pairs, each used for both ends) against surface_normal
+  // by brute force on a jittered sloping bed with piping spheres left out and uneven volumes.
+  const CubicSplineKernel w(3, h);
+  Bed bed(9, 7, 6, [](const Vec3 &x) { return x.z <= 4.0 * d - 0.3 * x.x + 1e-9; });
+  unsigned state = 12345u;
+  auto uniform = [&state] { // a small LCG: the same points on every machine
+    state = state * 1664525u + 1013904223u;
+    return (state >> 8) / double(1u << 24);
+  };
+  for (std::size_t s = 0; s < bed.size(); ++s) {
+    for (int a = 0; a < 3; ++a) bed.position[s][a] += 0.3 * d * (uniform() - 0.5);
+    bed.volume[s] *= 0.5 + uniform();
+    bed.piping[s] = uniform() < 0.2;
+  }
+  const auto all = isph::surface_normals(bed.position, bed.volume, bed.piping, w);
+  ASSERT_EQ(all.size(), bed.size());
+  std::size_t defined = 0;
+  for (std::size_t s = 0; s < bed.size(); ++s) {
+    const auto one = bed.normal(s, w);
+    ASSERT_EQ(all[s].defined, one.defined) << s;
+    defined += one.defined;
+    // The same terms summed in another order: 1e-12 is round-off.
+    EXPECT_NEAR(all[s].resultant, one.resultant, 1e-12) << s;
+    EXPECT_NEAR(norm(all[s].normal - one.normal), 0.0, 1e-12) << s;
+  }
+  // Both kinds occur, so the comparison covers each (surface and interior spheres).
+  EXPECT_GT(defined, 0u);
+  EXPECT_LT(defined, bed.size());
+  EXPECT_TRUE(isph::surface_normals({}, {}, {}, w).empty());
+
+  // Only some points wanted: theirs are the same, whatever the pairs of unwanted ones.
+  std::vector<std::uint8_t> wanted(bed.size());
+  for (auto &flag : wanted) flag = uniform() < 0.5;
+  const auto some = isph::surface_normals(bed.position, bed.volume, bed.piping, w, 0.15, &wanted);
+  for (std::size_t s = 0; s < bed.size(); ++s) {
+    if (!wanted[s]) continue;
+    ASSERT_EQ(some[s].defined, all[s].defined) << s;
+    EXPECT_NEAR(some[s].resultant, all[s].resultant, 1e-12) << s;
+    EXPECT_NEAR(norm(some[s].normal - all[s].normal), 0.0, 1e-12) << s;
   }
 }
 
