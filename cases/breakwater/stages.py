@@ -81,12 +81,11 @@ def piping_front(out_dir, dt_dem, levels=(0.05, 0.5)):
 
 
 def release_time(log_path):
-    """The time the deck printed as the release ("breakwater: released at t = T s"), or None
-    (a log of before the consolidation phase: the release is the run after the hold)."""
+    """The time the deck printed as the release ("breakwater: released at t = T s")."""
     for line in open(log_path, errors="replace"):
         if line.startswith("breakwater: released at t = "):
             return float(line.split("=")[1].split()[0])
-    return None
+    raise ValueError(f"{log_path}: no 'breakwater: released at t = ' line (not a stage-2/3 log)")
 
 
 def hold_and_release(log_path):
@@ -101,12 +100,9 @@ def hold_and_release(log_path):
         if "rotation" in block:
             blocks.append(block)
     t_release = release_time(log_path)
-    if t_release is None:
-        before, after = blocks[:1], blocks[1:]
-    else:
-        # a thermo block's first row is the state its run starts from
-        before = [b for b in blocks if b["Time"][0] < t_release - 1e-9]
-        after = [b for b in blocks if b["Time"][0] >= t_release - 1e-9]
+    # a thermo block's first row is the state its run starts from
+    before = [b for b in blocks if b["Time"][0] < t_release - 1e-9]
+    after = [b for b in blocks if b["Time"][0] >= t_release - 1e-9]
     if not after:
         raise ValueError(f"{log_path}: no thermo after the release")
 

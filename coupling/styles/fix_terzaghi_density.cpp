@@ -379,13 +379,9 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
   std::vector<isph::Vec3> position(all.position);
   std::vector<double> volume(n);
   std::vector<bool> was_piping(n, false);
-  std::vector<std::uint8_t> wanted(n, 0); // the group's own spheres; their images are not
   for (std::size_t k = 0; k < n; ++k) {
     volume[k] = sphere_volume(all.radius[k]);
-    if (all.in_subgroup[k]) {
-      was_piping[k] = spheres_[all.tag[k]].state.piping;
-      wanted[k] = 1;
-    }
+    if (all.in_subgroup[k]) was_piping[k] = spheres_[all.tag[k]].state.piping;
   }
   const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
   for (int sx = -1; sx <= 1; ++sx)
@@ -407,12 +403,11 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
           position.push_back(x);
           volume.push_back(volume[k]);
           was_piping.push_back(was_piping[k]);
-          wanted.push_back(0);
         }
       }
   // Eq. (62)-(63) for all spheres in one pass over the pairs.
   const std::vector<isph::SurfaceNormal> normals =
-      isph::surface_normals(position, volume, was_piping, w, min_resultant_, &wanted);
+      isph::surface_normals(position, volume, was_piping, w, min_resultant_);
 
   const auto &s = solver.settings();
   const isph::Vec3 up = s.gravity * (-1.0 / isph::norm(s.gravity));

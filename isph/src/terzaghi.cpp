@@ -60,11 +60,10 @@ SurfaceNormal surface_normal(std::size_t i, const std::vector<Vec3> &position,
 std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
                                            const std::vector<double> &volume,
                                            const std::vector<bool> &piping,
-                                           const CubicSplineKernel &w, double min_resultant,
-                                           const std::vector<std::uint8_t> *wanted) {
+                                           const CubicSplineKernel &w, double min_resultant) {
   const std::size_t n = position.size();
-  if (volume.size() != n || piping.size() != n || (wanted && wanted->size() != n))
-    throw std::invalid_argument("isph terzaghi: position, volume, piping and wanted sizes differ");
+  if (volume.size() != n || piping.size() != n)
+    throw std::invalid_argument("isph terzaghi: position, volume and piping sizes differ");
   std::vector<SurfaceNormal> out(n);
   if (n == 0) return out;
   const double re = w.support(), re2 = re * re;
@@ -103,11 +102,9 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
 
   std::vector<Vec3> sum(n);
   std::vector<double> gross(n, 0.0);
-  auto want = [&](std::size_t i) { return !wanted || (*wanted)[i]; };
   // The pair (i, j), i != j: grad W(x_j - x_i) V_j onto i when j is stable, and its opposite
   // V_i onto j when i is (Eq. 63).
   auto pair = [&](std::size_t i, std::size_t j) {
-    if (!want(i) && !want(j)) return;
     const Vec3 r_ij = position[j] - position[i];
     const double r2 = norm2(r_ij);
     if (!(r2 < re2)) return;

@@ -13,7 +13,6 @@
 
 #include <cmath>
 #include <cstddef>
-#include <cstdint>
 #include <functional>
 #include <vector>
 
@@ -90,19 +89,15 @@ SurfaceNormal surface_normal(std::size_t i, const std::vector<Vec3> &position,
                              double min_resultant = 0.15);
 
 // Eq. (62)-(63) for every sphere at once, the same terms as surface_normal(i, ...) for each i:
-// one pass over the pairs within r_e (a cell list of cells >= r_e, each pair visited once and
+// one pass over the pairs within r_e (a cell list of cells >= r_e/2, each pair visited once and
 // its kernel gradient, odd in r_ij, used for both ends), no neighbour list stored. For the
 // ~20 000 spheres of the breakwater with r_e ~ 5 d (~500 neighbours each) the stored list cost
 // a third of a coupled step. Positions as for surface_normal (periodic images as copies).
-// `wanted` (optional, one flag per point): the points whose normals are needed; pairs of two
-// unwanted points (periodic images of each other's neighbours) are skipped, and the results of
-// unwanted points are then incomplete.
 std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
                                            const std::vector<double> &volume,
                                            const std::vector<bool> &piping,
                                            const CubicSplineKernel &w,
-                                           double min_resultant = 0.15,
-                                           const std::vector<std::uint8_t> *wanted = nullptr);
+                                           double min_resultant = 0.15);
 
 // Eq. (64) parameters; the paper's experiment: rho_s0 = 1.86, rho_min = 1.1 g/cm^3,
 // eps_ave = 0.493, and eps_susp = 0.80, the porosity above which a sphere counts as suspended

@@ -14,7 +14,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
 #include <functional>
 #include <stdexcept>
 #include <vector>
@@ -311,17 +310,6 @@ TEST(TerzaghiSurfaceNormal, AllAtOnceMatchesOneByOne) {
   EXPECT_GT(defined, 0u);
   EXPECT_LT(defined, bed.size());
   EXPECT_TRUE(isph::surface_normals({}, {}, {}, w).empty());
-
-  // Only some points wanted: theirs are the same, whatever the pairs of unwanted ones.
-  std::vector<std::uint8_t> wanted(bed.size());
-  for (auto &flag : wanted) flag = uniform() < 0.5;
-  const auto some = isph::surface_normals(bed.position, bed.volume, bed.piping, w, 0.15, &wanted);
-  for (std::size_t s = 0; s < bed.size(); ++s) {
-    if (!wanted[s]) continue;
-    ASSERT_EQ(some[s].defined, all[s].defined) << s;
-    EXPECT_NEAR(some[s].resultant, all[s].resultant, 1e-12) << s;
-    EXPECT_NEAR(norm(some[s].normal - all[s].normal), 0.0, 1e-12) << s;
-  }
 }
 
 // ---- One step of the model
