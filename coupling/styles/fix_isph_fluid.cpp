@@ -150,17 +150,16 @@ FixIsphFluid::FixIsphFluid(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, a
   if (!restart_path_.empty()) read_checkpoint();
 }
 
-// The first setup, once the coupling fixes have joined: on several ranks the fluid is decomposed
-// over LIGGGHTS's sub-domains (isph/PARALLEL.md) unless the scene uses an effect that is not
-// decomposed yet; then every rank holds and computes the whole fluid (replicated, identical
-// results at any rank count), and the resolved settings say why.
+// The first setup, once the coupling fixes have handed over their grains and walls: on several
+// ranks the fluid is decomposed over LIGGGHTS's sub-domains (isph/PARALLEL.md), coupling
+// included, unless the PPE solver is a serial one; then every rank holds and computes the whole
+// fluid (replicated, identical results at any rank count), and the resolved settings say why.
 void FixIsphFluid::choose_parallel_mode() {
   if (comm->nprocs == 1) return;
   const auto &s = solver_->settings();
   const auto names = isph::distributed_pressure_solver_names();
   std::string &why = replicated_reason_;
-  if (!couplers_.empty()) why = "coupling not yet decomposed";
-  else if (std::find(names.begin(), names.end(), s.ppe_solver) == names.end())
+  if (std::find(names.begin(), names.end(), s.ppe_solver) == names.end())
     why = "PPE solver '" + s.ppe_solver + "' is serial (decomposed runs take hypre-amg or isph-cg)";
   if (!why.empty()) return;
   std::string failure;

@@ -223,7 +223,7 @@ void write_checkpoint(const std::string &path, const FluidSolver &solver, long l
   if (present(st.piezo_head)) write(file.get(), "piezo_head", st.piezo_head, true);
   if (present(st.hydraulic_gradient)) write(file.get(), "hydraulic_gradient", st.hydraulic_gradient, true);
   if (!st.owned_counts.empty()) write(file.get(), "owned_counts", st.owned_counts, false);
-  if (!st.moving_walls.empty()) { // the blocks' IDs and sizes, their forces end to end (serial)
+  if (!st.moving_walls.empty()) { // the blocks' IDs and sizes, their forces end to end (once)
     std::vector<std::int64_t> first, count;
     std::vector<Vec3> force, added_mass;
     for (const auto &block : st.moving_walls) {
@@ -232,10 +232,10 @@ void write_checkpoint(const std::string &path, const FluidSolver &solver, long l
       force.insert(force.end(), block.force.begin(), block.force.end());
       added_mass.push_back(block.added_mass);
     }
-    write_field(file.get(), "moving_walls_first_id", first, path);
-    write_field(file.get(), "moving_walls_count", count, path);
-    write_field(file.get(), "moving_walls_force", force, path);
-    write_field(file.get(), "moving_walls_added_mass", added_mass, path);
+    write(file.get(), "moving_walls_first_id", first, false);
+    write(file.get(), "moving_walls_count", count, false);
+    write(file.get(), "moving_walls_force", force, false);
+    write(file.get(), "moving_walls_added_mass", added_mass, false);
   }
   check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "cannot flush '" + path + "'");
 }

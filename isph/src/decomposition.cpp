@@ -209,8 +209,16 @@ std::size_t Decomposition::migrate(Particles &particles) {
     const std::size_t n = particles.size();
     std::vector<std::uint32_t> leaving[2];
     std::vector<std::uint8_t> keep(n, 1);
+    // Along a periodic axis a position may come wrapped into the box (the solver's position
+    // update puts x + v dt past hi back near lo): its image nearest the sub-box says which way
+    // it left, and the receiver's shift wraps it again. Taken as it is, a particle wrapped from
+    // the top sub-box to just above lo went down through every sub-box between (with more than
+    // two along the axis). A position outside the box is unwrapped: taken as it is.
+    const double L = box_.length(a), centre = 0.5 * (sub_lo_[a] + sub_hi_[a]);
     for (std::size_t i = 0; i < n; ++i) {
-      const double x = particles.position[i][a];
+      double &x = particles.position[i][a];
+      if (box_.periodic[a] && x >= box_.lo[a] && x < box_.hi[a] && !(x >= own_lo_[a] && x < own_hi_[a]))
+        x -= L * std::round((x - centre) / L);
       const int side = x < own_lo_[a] ? 0 : (x >= own_hi_[a] ? 1 : -1);
       if (side < 0) continue;
       leaving[side].push_back(static_cast<std::uint32_t>(i));

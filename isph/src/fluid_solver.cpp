@@ -285,7 +285,6 @@ std::size_t FluidSolver::add_porous_zone(const std::function<bool(const Vec3 &)>
 }
 
 void FluidSolver::set_grains(SolidPhase grains, const GrainOptions &options) {
-  if (decomposition_) throw std::logic_error("isph: grains of a fluid decomposed over MPI ranks are not ported yet");
   const std::size_t n = grains.size();
   if (grains.volume.size() != n || grains.diameter.size() != n || grains.velocity.size() != n)
     throw std::invalid_argument("isph: grains: positions, volumes, diameters and velocities differ in count");
@@ -321,7 +320,7 @@ std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, st
     return b;
   }
   if (prepared_) throw std::logic_error("isph: moving walls must be added before the first step");
-  if (decomposition_) throw std::logic_error("isph: moving walls of a fluid decomposed over MPI ranks are not ported yet");
+  if (decomposition_) throw std::logic_error("isph: moving walls must be added before decompose()");
   // Water closer than r0/2 to a wall particle would sit inside the body: remove it.
   const double reach = 0.5 * settings_.spacing;
   PointBins bins;
@@ -349,11 +348,12 @@ std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, st
 }
 
 // Each block's members are the particles with ids first_id, first_id + 1, ...: find where the
-// cell sort put them.
+// cell sort put them. Decomposed runs: among the owned particles (call with no ghosts present);
+// the members another rank owns get no_particle.
 void FluidSolver::locate_moving_walls() {
   if (wall_blocks_.empty()) return;
-  for (auto &block : wall_blocks_) block.index.assign(block.force.size(), 0);
-  for (std::size_t i = 0; i < particles_.size(); ++i) {
+  for (auto &block : wall_blocks_) block.index.assign(block.force.size(), no_particle);
+  for (std::size_t i = 0; i < owned(); ++i) {
     if (particles_.kind[i] != Kind::moving_wall) continue;
     for (auto &block : wall_blocks_) {
       const std::int64_t k = particles_.id[i] - block.first_id;
@@ -363,6 +363,22 @@ void FluidSolver::locate_moving_walls() {
       }
     }
   }
+}
+
+// The block of each particle (owned and ghosts) by its id, -1 for none.
+std::vector<std::int64_t> FluidSolver::moving_wall_block_of() const {
+  std::vector<std::int64_t> block_of(particles_.size(), -1);
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    if (particles_.kind[i] != Kind::moving_wall) continue;
+    for (std::size_t b = 0; b < wall_blocks_.size(); ++b) {
+      const std::int64_t k = particles_.id[i] - wall_blocks_[b].first_id;
+      if (k >= 0 && k < static_cast<std::int64_t>(wall_blocks_[b].force.size())) {
+        block_of[i] = static_cast<std::int64_t>(b);
+        break;
+      }
+    }
+  }
+  return block_of;
 }
 
 void FluidSolver::move_walls(std::size_t b, const std::vector<Vec3> &positions,
@@ -375,6 +391,7 @@ void FluidSolver::move_walls(std::size_t b, const std::vector<Vec3> &positions,
                                 " particles, the update a different count");
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t i = block.index[k];
+    if (i == no_particle) continue; // another rank's
     particles_.position[i] = settings_.box.wrap(positions[k]);
     particles_.velocity[i] = velocities[k];
     particles_.acceleration[i] = accelerations[k];
@@ -613,10 +630,9 @@ void FluidSolver::build_neighbours() {
 // ghost layer within the kernel support after it (every Particles field is current there).
 void FluidSolver::exchange_particles() {
   if (decomposition_) decomposition_->migrate(particles_);
-  if (settings_.sort_every > 0 && steps_ % settings_.sort_every == 0) {
-    sort_by_cell();
-    locate_moving_walls();
-  }
+  const bool sort = settings_.sort_every > 0 && steps_ % settings_.sort_every == 0;
+  if (sort) sort_by_cell();
+  if (sort || decomposition_) locate_moving_walls();
   if (decomposition_) build_ghost_layer();
 }
 
@@ -627,8 +643,6 @@ void FluidSolver::decompose(Decomposition decomposition) {
   };
   refuse(decomposition_ != nullptr, "the fluid is decomposed already");
   refuse((prepared_ || steps_ > 0) && !restored_, "decompose() must come before the first step");
-  refuse(has_grains(), "grains (fix isph/porous)");
-  refuse(!wall_blocks_.empty(), "moving walls (fix isph/wall)");
   refuse(settings_.dimension == 2 && decomposition.grid()[2] != 1,
          "a 2-d fluid split along z (the processor grid must be 1 along z)");
   const auto names = distributed_pressure_solver_names();
@@ -683,6 +697,7 @@ void FluidSolver::decompose(Decomposition decomposition) {
   if (decomposition.rank() != 0) wall_reflections_ = 0; // each rank counts its own from here
   restored_counts_.clear();
   decomposition_ = std::make_unique<Decomposition>(std::move(decomposition));
+  locate_moving_walls();
 }
 
 // Keeps the particles `keep` (indices in increasing order) and the rows of the per-particle
@@ -703,6 +718,7 @@ void FluidSolver::keep_particles(const std::vector<std::uint32_t> &keep) {
 void FluidSolver::rebuild_neighbours() {
   if (decomposition_) { // the ghost layer at the restored positions, owned particles migrated
     decomposition_->migrate(particles_);
+    locate_moving_walls();
     build_ghost_layer();
     // The per-particle outputs of a porous scene do not follow the migration: the head of
     // each particle again, from its pressure (the last corrector's <grad p> left out).
@@ -717,6 +733,7 @@ void FluidSolver::rebuild_neighbours() {
 void FluidSolver::update_neighbours_and_density() {
   if (decomposition_) { // the ghost layer at the current positions
     decomposition_->migrate(particles_);
+    locate_moving_walls();
     build_ghost_layer();
   }
   if (!prepared_) { prepare(); return; }
@@ -1413,10 +1430,8 @@ void FluidSolver::estimate_added_mass(double dt) {
   const Neighbourhood nb = neighbourhood();
   const double rho = s.density;
   const double inv_moment = 1.0 / lattice_moment_;
-  const int rows = static_cast<int>(ppe_particle_.size());
-  std::vector<std::int64_t> block_of(particles_.size(), -1);
-  for (std::size_t b = 0; b < wall_blocks_.size(); ++b)
-    for (std::size_t i : wall_blocks_[b].index) block_of[i] = static_cast<std::int64_t>(b);
+  const int rows = static_cast<int>(ppe_particle_.size()); // decomposed: the owned unknowns
+  const std::vector<std::int64_t> block_of = moving_wall_block_of(); // ghost walls too
   std::vector<double> rhs(rows), dp(rows);
   for (std::size_t b = 0; b < wall_blocks_.size(); ++b) {
     Vec3 mass;
@@ -1437,10 +1452,11 @@ void FluidSolver::estimate_added_mass(double dt) {
         dp[r] = 0.0;
       }
       remove_floating_means(rhs);
-      pressure_solver_->solve(ppe_matrix_, rhs, dp, s.ppe);
+      if (decomposition_) distributed_solver_->solve(distributed_matrix_, rhs, dp, s.ppe);
+      else pressure_solver_->solve(ppe_matrix_, rhs, dp, s.ppe);
       pin_floating_minima(dp); // the level of a closed volume does not push
       double dF = 0.0;
-      for (std::size_t i = 0; i < particles_.size(); ++i) {
+      for (std::size_t i = 0; i < owned(); ++i) {
         if (particles_.kind[i] != Kind::fluid) continue;
         const double dp_i = ppe_row_[i] >= 0 ? dp[ppe_row_[i]] : 0.0;
         const double volume_i = particles_.mass[i] / operator_density(i);
@@ -1453,6 +1469,7 @@ void FluidSolver::estimate_added_mass(double dt) {
           dF += nb.grad_W(i, j, r)[a] * (volume_i * volume_j * (2.0 * dp_i + dext) * inv_moment);
         }
       }
+      if (decomposition_) dF = decomposition_->sum(dF);
       mass[a] = -dt * dF;
     }
     wall_blocks_[b].added_mass = mass;
@@ -1467,7 +1484,7 @@ void FluidSolver::estimate_added_mass(double dt) {
 void FluidSolver::keep_off_moving_walls(double dt) {
   const auto &s = settings_;
   const double reach = 0.5 * s.spacing;
-  const std::size_t n = particles_.size();
+  const std::size_t n = owned(); // decomposed: ghost walls stand where their owners do
   std::vector<Vec3> &v = particles_.velocity;
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
@@ -1518,7 +1535,7 @@ void FluidSolver::couple_grains() {
   std::vector<Vec3> velocity(G), grad_p(G), head_gradient(G);
   const bool pairwise = grain_options_.exchange == GrainExchange::pairwise;
   const bool heads = hydraulic_gradient_.size() == particles_.size();
-  const std::size_t n = particles_.size();
+  const std::size_t n = owned(); // decomposed: every rank holds all grains, its own water
   const auto &kind = particles_.kind;
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] == Kind::fluid) {
@@ -1555,6 +1572,24 @@ void FluidSolver::couple_grains() {
         if (k >= zone_points_) wall[k - zone_points_] += volume * kernel_.value(norm(r));
       });
     }
+  }
+  if (decomposition_) { // the sums of every rank's water, packed into one reduction
+    std::vector<double> sums;
+    sums.reserve(16 * G + 3);
+    for (const auto *f : {&water, &wall, &eps, &head}) sums.insert(sums.end(), f->begin(), f->end());
+    for (const auto *f : {&velocity, &grad_p, &head_gradient, &c.drag})
+      for (const Vec3 &v : *f) sums.insert(sums.end(), {v.x, v.y, v.z});
+    sums.insert(sums.end(), {c.reaction.x, c.reaction.y, c.reaction.z});
+    decomposition_->sum(sums);
+    const double *at = sums.data();
+    for (auto *f : {&water, &wall, &eps, &head})
+      for (double &v : *f) v = *at++;
+    for (auto *f : {&velocity, &grad_p, &head_gradient, &c.drag})
+      for (Vec3 &v : *f) {
+        v = Vec3(at[0], at[1], at[2]);
+        at += 3;
+      }
+    c.reaction = Vec3(at[0], at[1], at[2]);
   }
   const double floor = grain_options_.porosity_floor;
   for (std::size_t g = 0; g < G; ++g) {
@@ -1596,8 +1631,7 @@ void FluidSolver::sum_wall_forces(double dt) {
   const double inv_moment = 1.0 / lattice_moment_;
   const Neighbourhood nb = neighbourhood();
   std::vector<Vec3> force(particles_.size());
-  bool any = false;
-  for (std::size_t i = 0; i < particles_.size(); ++i) {
+  for (std::size_t i = 0; i < owned(); ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     const double p_i = particles_.pressure[i];
     const double volume_i = particles_.mass[i] / operator_density(i); // Eq. (36)
@@ -1608,11 +1642,25 @@ void FluidSolver::sum_wall_forces(double dt) {
       const double p_j = p_i + wall_extension(i, j, r, dt);
       const double volume_j = nb.mass(i, j) / operator_density(j);
       force[j] += nb.grad_W(i, j, r) * (volume_i * volume_j * (p_i + p_j) * inv_moment);
-      any = true;
     }
   }
+  // Decomposed: the terms at ghost walls go to their owners, and every rank gets every
+  // member's force (the blocks' members end to end, summed over the ranks).
+  if (decomposition_) decomposition_->sum_ghosts_into_owners(force);
+  std::vector<double> members;
   for (auto &block : wall_blocks_)
-    for (std::size_t k = 0; k < block.index.size(); ++k) block.force[k] = any ? force[block.index[k]] : Vec3();
+    for (std::size_t k = 0; k < block.index.size(); ++k) {
+      block.force[k] = block.index[k] == no_particle ? Vec3() : force[block.index[k]];
+      if (decomposition_) members.insert(members.end(), {block.force[k].x, block.force[k].y, block.force[k].z});
+    }
+  if (!decomposition_) return;
+  decomposition_->sum(members);
+  std::size_t m = 0;
+  for (auto &block : wall_blocks_)
+    for (auto &f : block.force) {
+      f = Vec3(members[m], members[m + 1], members[m + 2]);
+      m += 3;
+    }
 }
 
 // Particle shifting after Skillen, Lind, Stansby & Rogers (2013): not in the paper; it keeps the

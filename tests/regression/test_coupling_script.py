@@ -1,9 +1,9 @@
 """fix isph/porous and fix isph/wall from input scripts: bad input is refused with a clear message,
-and a coupled scene gives the same thermo output on 1 and 2 ranks."""
+and a coupled scene gives the same thermo output on 1 and 2 ranks (to the PPE tolerance)."""
 import pytest
 
 from conftest import ROOT, run_script
-from test_fluid_script import thermo_lines
+from test_fluid_script import last_output, thermo_lines
 
 SCENE = """units cgs
 atom_style granular
@@ -57,18 +57,89 @@ def test_ghost_cutoff_shorter_than_the_kernel_is_refused_in_parallel(isphdem, tm
     assert "less than the kernel support r_e = 1.2; add 'communicate single cutoff 1.2'" in out, out[-2000:]
 
 
+def thermo_table(log):
+    """The thermo rows of a log as {column name: [values]}."""
+    lines = thermo_lines(log)
+    names = lines[0].split()
+    rows = [[float(v) for v in line.split()] for line in lines[1:] if len(line.split()) == len(names)]
+    return {name: [row[k] for row in rows] for k, name in enumerate(names)}
+
+
+def assert_thermo_agrees(one, two, relative=1e-6):
+    """Every column of two thermo tables within `relative` of its scale: its largest magnitude,
+    but at least 1e-3 of the largest of its fix vector (f_bed[1..3]: the horizontal parts are
+    round-off about 0); a PPE iteration count (water[5]) within one."""
+    assert len(one["Step"]) > 3 and one.keys() == two.keys() and one["Step"] == two["Step"]
+    groups = {}
+    for name, values in one.items():
+        groups[name.split("[")[0]] = max([groups.get(name.split("[")[0], 0.0)] + [abs(v) for v in values])
+    for name, values in one.items():
+        if name == "water[5]":  # PPE iterations
+            assert all(abs(a - b) <= 1 for a, b in zip(values, two[name])), name
+            continue
+        scale = max(max(abs(v) for v in values), 1e-3 * groups[name.split("[")[0]])
+        worst = max(abs(a - b) for a, b in zip(values, two[name]))
+        assert worst <= relative * scale, (name, worst, scale, values, two[name])
+
+
 @pytest.mark.parametrize("style", ["isph/porous", "isph/wall"])
 def test_coupled_scene_same_on_one_and_two_ranks(isphdem, tmp_path, style):
     case = ROOT / "cases" / ("settling" if style == "isph/porous" else "archimedes") / \
         ("in.settling" if style == "isph/porous" else "in.archimedes")
     variables = {"t_end": 0.05} if style == "isph/porous" else {"t_end": 0.05, "box": 1}
-    logs = {}
+    tables = {}
     for np in (1, 2):
         cwd = tmp_path / f"np{np}"
         cwd.mkdir()
         run_script(isphdem, case, cwd, np=np, variables=dict(variables, out="out"))
-        logs[np] = thermo_lines(cwd / "log.run")
-    assert len(logs[1]) > 3
-    # The grains are gathered and sorted by atom ID on every rank, so each rank computes the same
-    # fluid and the same forces: equal to the last digit.
-    assert logs[1] == logs[2]
+        log = (cwd / "log.run").read_text(errors="replace")
+        if np == 2:  # the coupling runs on the decomposed fluid, not replicated
+            assert "parallel: fluid decomposed over 2 ranks" in log, log[-3000:]
+        tables[np] = thermo_table(cwd / "log.run")
+    # The fluid is split over the ranks (isph/PARALLEL.md): the sums run in another order and the
+    # PPE is solved on another partition, so the runs agree to the PPE tolerance (1e-8 relative
+    # residual, condition number ~(H / r0)^2 ~ 100 here), not bit for bit: 1e-6 of a column's
+    # scale is that bound with a margin of 100.
+    assert_thermo_agrees(tables[1], tables[2])
+
+
+def test_fluidised_bed_agrees_on_one_two_and_four_ranks(isphdem, tmp_path):
+    # The coupled fluidised bed (cases/fluidised_bed: 288 DEM spheres, 1152 water particles, a
+    # column periodic along x, y and z) driven at i0 = 0.9, which lifts the bed onto its ceiling,
+    # for 200 fluid steps (4000 DEM steps) on 1, 2 and 4 ranks. LIGGGHTS cuts the column along z
+    # (1 x 1 x N), so at 4 ranks the water crosses the periodic seam between the top and bottom
+    # sub-boxes (before migrate() took a wrapped position's nearest image, the 4-rank run stopped
+    # at the first crossing). Tolerances, from the PPE's (relative residual 1e-8, condition
+    # number ~(Lz / r0)^2 = 1e3): a step's pressures differ by ~1e-5 of rho g Lz, so 1 % of
+    # rho g Lz is that bound with a margin of 1000, and 1e-3 r0 in the positions bounds the drift
+    # over 200 steps as in tests/unit/isph_mpi/test_fluid_decomposed.cpp; the DEM columns (bed
+    # height and speed, the contact force on the ceiling, the drag) within 1e-6 of their scale.
+    case = ROOT / "cases" / "fluidised_bed" / "in.fluidised_bed"
+    r0, rho_g_Lz = 0.5, 1.0 * 981.0 * 16.0
+    tables, outputs = {}, {}
+    for np in (1, 2, 4):
+        cwd = tmp_path / f"np{np}"
+        cwd.mkdir()
+        run_script(isphdem, case, cwd, np=np, variables={
+            "inputs": ROOT / "liggghts_inputs", "i0": 0.9, "t_end": 0.2, "output_every": 200,
+            "out": "out"})
+        log = (cwd / "log.run").read_text(errors="replace")
+        if np > 1:
+            assert f"parallel: fluid decomposed over {np} ranks" in log, log[-3000:]
+        tables[np] = thermo_table(cwd / "log.run")
+        outputs[np] = last_output(cwd / "out")
+    reference, one = outputs[1], tables[1]
+    assert min(one["ceiling"]) < 0.0  # the bed was lifted onto the ceiling
+    for np in (2, 4):
+        out, table = outputs[np], tables[np]
+        assert (out["id"] == reference["id"]).all() and (out["kind"] == reference["kind"]).all()
+        dx = abs(out["position"] - reference["position"]).max()
+        dp = abs(out["pressure"] - reference["pressure"]).max()
+        print(f"np {np}: max |dx| {dx / r0:.3e} r0, max |dp| {dp / rho_g_Lz:.3e} rho g Lz")
+        assert dx < 1e-3 * r0
+        assert dp < 1e-2 * rho_g_Lz
+        assert table["Step"] == one["Step"]
+        for name in ("zbed", "vbed", "ceiling", "drag[3]", "drag[6]", "seen[1]", "seen[2]"):
+            scale = max(abs(v) for v in one[name])
+            worst = max(abs(a - b) for a, b in zip(one[name], table[name]))
+            assert worst <= 1e-6 * scale, (np, name, worst, scale)

@@ -2,11 +2,13 @@
 sphere's density and mass change together (its radius does not), and the quick-sand scene gives
 the same thermo output on 1 and 2 ranks."""
 import math
+import re
 import sys
 
 import pytest
 
 from conftest import GRANULAR_CONTACT, ROOT, run_script
+from test_coupling_script import assert_thermo_agrees, thermo_table
 from test_fluid_script import thermo_lines
 
 sys.path.insert(0, str(ROOT / "scripts"))
@@ -110,17 +112,24 @@ def test_piped_sphere_loses_density_and_mass_together(isphdem, tmp_path):
 
 def test_quicksand_same_on_one_and_two_ranks(isphdem, tmp_path):
     case = ROOT / "cases" / "quicksand" / "in.quicksand"
-    logs = {}
+    logs, tables = {}, {}
     for np in (1, 2):
         cwd = tmp_path / f"np{np}"
         cwd.mkdir()
         run_script(isphdem, case, cwd, np=np,
                    variables={"ratio": 1.3, "t_end": 0.01, "every": 10, "dt": 5e-4})
-        logs[np] = thermo_lines(cwd / "log.run")
-    assert len(logs[1]) > 3
-    assert any("first piping" in line for line in logs[1])
-    # spheres gathered and sorted by atom ID on every rank: the same verdicts to the last digit
-    assert logs[1] == logs[2]
+        text = (cwd / "log.run").read_text(errors="replace")
+        if np == 2:
+            assert "parallel: fluid decomposed over 2 ranks" in text
+        logs[np] = [re.sub(r"most critical atom \d+ at \S+ \S+", "most critical atom", line)
+                    for line in text.splitlines() if "first piping" in line]
+        tables[np] = thermo_table(cwd / "log.run")
+    # The spheres are gathered and sorted by atom ID on every rank, and the fluid is decomposed:
+    # the grains' hydraulic gradients agree to the PPE tolerance (test_coupling_script), far
+    # from the verdict's threshold at i_b = 1.3 i_c, so the same spheres pipe at the same step.
+    # The most critical sphere is one of a symmetric layer's equal ties, which round-off picks.
+    assert logs[1] and logs[1] == logs[2]
+    assert_thermo_agrees(tables[1], tables[2])
 
 
 def test_normals_point_out_of_the_bed_across_periodic_sides(isphdem, tmp_path):

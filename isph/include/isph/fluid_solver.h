@@ -132,10 +132,11 @@ public:
   // kernel support and solves the PPE over global rows with the distributed backend of
   // settings().ppe_solver. Call on every rank after the scene is built (fill, walls, solids),
   // identically on all, before the first step (or right after restore()). Without it the solver is serial: every rank
-  // that runs one holds and computes the whole fluid. Fixed porous zones (add_porous_zone) stay
-  // on every rank. Collective. Throws std::invalid_argument, on all ranks, for what is not
-  // decomposed yet (grains, moving walls), a 2-d fluid split along z, or a PPE
-  // solver with no distributed backend.
+  // that runs one holds and computes the whole fluid. Fixed porous zones (add_porous_zone) and
+  // the grains (set_grains, the same set on every rank) stay on every rank; moving walls
+  // (add_moving_walls, before this call) are split with the water, and move_walls takes the
+  // whole block on every rank. Collective. Throws std::invalid_argument, on all ranks, for a
+  // 2-d fluid split along z or a PPE solver with no distributed backend.
   void decompose(Decomposition decomposition);
   bool decomposed() const { return decomposition_ != nullptr; }
   const Decomposition *decomposition() const { return decomposition_.get(); }
@@ -165,7 +166,8 @@ public:
   // --- Coupling with a DEM (called between steps by the coupling fixes) ---
   // The grains of the unresolved coupling: positions, volumes V_s, diameters d_s and velocities
   // v_s; replaces the previous set. Eq. (32) counts them with the fixed zones, Eq. (9)-(12) give
-  // the resistance, and after each step grain_coupling() holds the forces on them.
+  // the resistance, and after each step grain_coupling() holds the forces on them. Decomposed:
+  // every rank passes all grains, and every rank gets the forces on all of them.
   void set_grains(SolidPhase grains, const GrainOptions &options);
   bool has_grains() const { return !grains_.empty(); }
   const GrainCoupling &grain_coupling() const { return grain_coupling_; }
@@ -271,6 +273,7 @@ private:
   void shift(double dt);
   Vec3 wall_pressure_gradient_extension(std::size_t wall) const;
   void locate_moving_walls();
+  std::vector<std::int64_t> moving_wall_block_of() const;
   void couple_grains();
   void sum_wall_forces(double dt);
   void estimate_added_mass(double dt);
@@ -329,9 +332,11 @@ private:
   std::vector<double> solid_weight_;    // sum_k V_sk W_ik over all solids
   std::vector<Vec3> solid_velocity_;    // v_s seen by water particle i: V_s W-weighted mean
   std::vector<Vec3> pressure_gradient_; // <grad p>_i of the corrector (grain scenes)
+  static constexpr std::size_t no_particle = static_cast<std::size_t>(-1);
   struct WallBlock {
     std::int64_t first_id = 0;
-    std::vector<std::size_t> index; // particle index of each block member (after sorting)
+    std::vector<std::size_t> index; // particle index of each block member (after sorting;
+                                    // decomposed: no_particle where another rank owns it)
     std::vector<Vec3> force;
     Vec3 added_mass;
   };

@@ -249,6 +249,143 @@ TEST(FluidDecomposed, PorousDamBreakMatchesSerialHypre) { compare_porous_with_se
 
 TEST(FluidDecomposed, PorousDamBreakMatchesSerialJacobiCg) { compare_porous_with_serial("isph-cg"); }
 
+// The coupling decomposed: the dam break of compare_with_serial with a bed of DEM-like grains
+// (set_grains, the same set on every rank, moved by the test) covering the floor 0.04 m deep
+// (one grain per lattice site, V_s = 0.55 r0^2, d = 3 mm, drifting at a few cm/s), and a moving
+// wall block (add_moving_walls: a 5 x 5 square of wall particles in the water column, pushed
+// along +x and up at a prescribed speed, move_walls every step). The sub-boxes of 2 and 4 ranks
+// cut the column, the bed and the block (on lattice sites, across x and y = 0.12 m) from the first step. After 200 steps against the
+// serial solver: particle positions and pressures as for the dam break (the same PPE-tolerance
+// argument: the grains' resistance only raises beta, ~3 at eps = 0.45, as the porous layer's
+// does); the grains' drag, buoyancy, porosity, water velocity and hydraulic gradient, and the
+// block's pressure force (member by member) and added mass, each within 1e-3 of its own scale:
+// they are kernel sums of the pressures and velocities, whose step-to-step differences of
+// ~5e-5 (the pressure bound above) they inherit, 1e-3 leaves a margin of 20.
+void compare_coupled_with_serial(const std::string &backend, isph::GrainExchange exchange) {
+  const int steps = 200;
+  const double bed = 0.04;
+  const auto s = dam_break_settings(backend);
+  isph::FluidSolver serial(s), decomposed(s);
+  isph::SolidPhase grains;
+  for (double x = 0.5 * r0; x < s.box.hi.x; x += r0)
+    for (double y = 0.5 * r0; y < bed; y += r0) grains.add(Vec3(x, y, 0.0), 0.55 * r0 * r0, 0.003);
+  std::vector<Vec3> block, block_velocity, block_acceleration;
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 5; ++j) block.push_back(Vec3(0.108 + (i + 0.5) * r0, 0.108 + (j + 0.5) * r0, 0.0));
+  block_velocity.assign(block.size(), Vec3(0.05, 0.02, 0.0));
+  block_acceleration.assign(block.size(), Vec3());
+  isph::GrainOptions options;
+  options.exchange = exchange;
+  options.porosity_floor = 0.3;
+  const auto grain_velocity = [](const Vec3 &x, double t) {
+    return Vec3(0.02 * std::sin(40.0 * x.y + 30.0 * t), 0.01 * std::cos(60.0 * x.x), 0.0);
+  };
+  std::size_t handle[2];
+  for (int f = 0; f < 2; ++f) {
+    isph::FluidSolver &fluid = f == 0 ? serial : decomposed;
+    build_dam_break(fluid);
+    handle[f] = fluid.add_moving_walls(block);
+    fluid.move_walls(handle[f], block, block_velocity, block_acceleration);
+    fluid.set_grains(grains, options);
+  }
+  const std::size_t total = serial.particles().size();
+  decomposed.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, s.box));
+  serial.update_neighbours_and_density();
+  decomposed.update_neighbours_and_density();
+  std::vector<int> members_here{0};
+  for (std::size_t i = 0; i < decomposed.owned(); ++i)
+    members_here[0] += decomposed.particles().kind[i] == isph::Kind::moving_wall;
+  int ranks_with_members = 0;
+  for (int count : all_gather(members_here)) ranks_with_members += count > 0;
+  EXPECT_EQ(ranks_with_members, std::min(world_size(), 4)); // the block straddles the cuts
+  for (int k = 0; k < steps; ++k) {
+    const auto a = serial.step(dt);
+    const auto b = decomposed.step(dt);
+    ASSERT_TRUE(a.ppe.converged && b.ppe.converged) << "step " << k + 1;
+    // The grains and the block move on, the same on every rank and in both solvers.
+    for (std::size_t g = 0; g < grains.size(); ++g) {
+      grains.velocity[g] = grain_velocity(grains.position[g], (k + 1) * dt);
+      grains.position[g] += grains.velocity[g] * dt;
+    }
+    for (auto &x : block) x += block_velocity[0] * dt;
+    for (int f = 0; f < 2; ++f) {
+      isph::FluidSolver &fluid = f == 0 ? serial : decomposed;
+      fluid.set_grains(grains, options);
+      fluid.move_walls(handle[f], block, block_velocity, block_acceleration);
+    }
+  }
+  // The water under the block was removed (ids with gaps): the same ids, each once.
+  const auto a = gathered(serial), b = gathered(decomposed);
+  ASSERT_EQ(a.size(), total);
+  ASSERT_EQ(b.size(), total);
+  double dx = 0.0, dp = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(a[k].id, b[k].id);
+    if (k > 0) {
+      ASSERT_LT(b[k - 1].id, b[k].id);
+    }
+    EXPECT_EQ(a[k].kind, b[k].kind);
+    dx = std::max(dx, std::hypot(a[k].x - b[k].x, a[k].y - b[k].y));
+    if (a[k].kind == 0) dp = std::max(dp, std::abs(a[k].p - b[k].p));
+  }
+  // The largest difference of a per-grain (per-member) vector field over its largest magnitude.
+  const auto relative = [](const std::vector<Vec3> &u, const std::vector<Vec3> &v) {
+    double diff = 0.0, scale = 0.0;
+    for (std::size_t k = 0; k < u.size(); ++k) {
+      diff = std::max(diff, norm(u[k] - v[k]));
+      scale = std::max(scale, norm(u[k]));
+    }
+    return scale > 0.0 ? diff / scale : (diff > 0.0 ? 1.0 : 0.0);
+  };
+  const auto &ca = serial.grain_coupling(), &cb = decomposed.grain_coupling();
+  ASSERT_EQ(ca.drag.size(), grains.size());
+  ASSERT_EQ(cb.drag.size(), grains.size());
+  double deps = 0.0, wet = 0.0;
+  for (std::size_t g = 0; g < grains.size(); ++g) {
+    deps = std::max(deps, std::abs(ca.porosity[g] - cb.porosity[g]));
+    wet += ca.porosity[g] < 1.0;
+  }
+  const double drag = relative(ca.drag, cb.drag), buoyancy = relative(ca.buoyancy, cb.buoyancy),
+               velocity = relative(ca.fluid_velocity, cb.fluid_velocity),
+               gradient = relative(ca.hydraulic_gradient, cb.hydraulic_gradient),
+               wall = relative(serial.wall_forces(handle[0]), decomposed.wall_forces(handle[1]));
+  Vec3 force_a, force_b;
+  for (const Vec3 &f : serial.wall_forces(handle[0])) force_a += f;
+  for (const Vec3 &f : decomposed.wall_forces(handle[1])) force_b += f;
+  const Vec3 ma = serial.wall_added_mass(handle[0]), mb = decomposed.wall_added_mass(handle[1]);
+  const double added = norm(ma - mb) / norm(ma);
+  if (world_rank() == 0)
+    std::printf("[ measured ] coupled dam break (%s exchange), %s at %d ranks vs serial, %d steps: "
+                "max |dx| %.3e r0, max |dp| %.3e rho g H; grains (%g wet): drag %.3e, buoyancy %.3e, "
+                "water velocity %.3e, hydraulic gradient %.3e, max |d eps| %.3e; block: member forces "
+                "%.3e, total (%.6g, %.6g) vs (%.6g, %.6g) N/m, added mass %.3e (%.6g kg/m)\n",
+                exchange == isph::GrainExchange::pairwise ? "pairwise" : "paper", backend.c_str(),
+                world_size(), steps, dx / r0, dp / (rho * g * H), wet, drag, buoyancy, velocity,
+                gradient, deps, wall, force_b.x, force_b.y, force_a.x, force_a.y, added, ma.x);
+  EXPECT_LT(dx, 1e-3 * r0);
+  EXPECT_LT(dp, 1e-2 * rho * g * H);
+  EXPECT_GT(wet, 0.5 * grains.size()); // the water reached the bed
+  EXPECT_LT(drag, 1e-3);
+  EXPECT_LT(buoyancy, 1e-3);
+  EXPECT_LT(velocity, 1e-3);
+  EXPECT_LT(gradient, 1e-3);
+  EXPECT_LT(deps, 1e-6);
+  EXPECT_LT(wall, 1e-3);
+  EXPECT_GT(norm(force_a), 0.0);
+  EXPECT_LT(norm(force_a - force_b), 1e-3 * norm(force_a));
+  EXPECT_GT(ma.x, 0.0);
+  EXPECT_LT(added, 1e-3);
+  EXPECT_EQ(decomposed.diagnostics().fluid_particles, serial.diagnostics().fluid_particles);
+}
+
+TEST(FluidDecomposed, CoupledDamBreakMatchesSerialHypre) {
+  compare_coupled_with_serial("hypre-amg", isph::GrainExchange::pairwise);
+}
+
+TEST(FluidDecomposed, CoupledDamBreakMatchesSerialJacobiCgPaperExchange) {
+  compare_coupled_with_serial("isph-cg", isph::GrainExchange::paper);
+}
+
 // What is not decomposed is refused on every rank, naming it.
 TEST(FluidDecomposed, RefusesWhatIsNotDecomposed) {
   auto s = dam_break_settings("eigen-ic");

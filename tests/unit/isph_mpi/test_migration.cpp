@@ -93,7 +93,46 @@ TEST(Migration, RandomWalksLoseAndDuplicateNothing) {
   }
 }
 
-// Moving 2.5 sub-box widths along a periodic axis always lands outside the receiving rank.
+// The solver wraps positions into the box before migrating (the position update, Eq. (30)):
+// a particle that leaves the top sub-box of a periodic axis arrives at migrate() just above lo.
+// All ranks in a row along periodic x (N sub-boxes: with N >= 3 the way down to the bottom
+// sub-box is N - 1 sub-boxes long, the way up one), 500 wrapped random-walk steps of up to
+// 0.45 sub-box: nothing lost, everything owned. Before migrate() took the image nearest the
+// sub-box, the 4-rank run refused the first particle that wrapped.
+TEST(Migration, WrappedPositionsCrossThePeriodicSeam) {
+  const int n_ranks = world_size(), rank = world_rank();
+  Box box;
+  box.hi = Vec3(2.0 * n_ranks, 1, 1);
+  box.periodic = {true, false, false};
+  const double width = 2.0;
+  const isph::FaceNeighbours neighbours = {{{(rank + n_ranks - 1) % n_ranks, (rank + 1) % n_ranks},
+                                            {rank, rank}, {rank, rank}}};
+  Decomposition d(MPI_COMM_WORLD, box, Vec3(rank * width, 0, 0), Vec3((rank + 1) * width, 1, 1),
+                  {n_ranks, 1, 1}, {rank, 0, 0}, neighbours);
+  Random shared(77);
+  const std::size_t n = 400;
+  Particles p = scatter(d, shared, n);
+  Random walk(500u + static_cast<unsigned>(rank));
+  long long lost = 0, misplaced = 0;
+  for (int s = 0; s < 500; ++s) {
+    for (auto &r : p.position) {
+      r.x += walk(-0.45 * width, 0.45 * width) + 0.2 * width; // a drift along +x: seam crossings
+      r = box.wrap(r);
+    }
+    d.migrate(p);
+    lost += sum_over_ranks(static_cast<long long>(p.size())) != static_cast<long long>(n);
+    for (const auto &r : p.position) misplaced += !d.owns(r);
+  }
+  EXPECT_EQ(lost, 0);
+  EXPECT_EQ(sum_over_ranks(misplaced), 0);
+  EXPECT_EQ(ids_wrong(p, n), 0);
+  EXPECT_EQ(isph_test::fields_not_from_id(p, 0, p.size()), 0u);
+}
+
+// An unwrapped position 2.5 sub-box widths beyond the box along a periodic axis lands outside
+// the receiving rank at any rank count. (A position wrapped into the box is judged by its image
+// nearest the sub-box: a move is then known only modulo the box, and 2.5 widths up a ring of 3
+// sub-boxes is half a width down.)
 TEST(Migration, ParticleMovingTooFarIsRefusedOnAllRanks) {
   Box box;
   box.hi = Vec3(4, 1, 1);
@@ -102,7 +141,7 @@ TEST(Migration, ParticleMovingTooFarIsRefusedOnAllRanks) {
   Random u(5);
   Particles p = scatter(d, u, 200);
   const double width = d.sub_hi().x - d.sub_lo().x;
-  if (isph_test::world_rank() == 0 && p.size() > 0) p.position[0].x += 2.5 * width;
+  if (isph_test::world_rank() == 0 && p.size() > 0) p.position[0].x = box.hi.x + 2.5 * width;
   try {
     d.migrate(p);
     FAIL() << "no exception";
