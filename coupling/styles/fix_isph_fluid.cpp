@@ -776,8 +776,12 @@ void FixIsphFluid::end_of_step() {
   std::string failure;
   try {
     for (auto *c : couplers_) c->before_fluid_step(*solver_);
+    const auto t1 = std::chrono::steady_clock::now();
     solver_->step(every_ * update->dt);
+    const auto t2 = std::chrono::steady_clock::now();
     for (auto *c : couplers_) c->after_fluid_step(*solver_, every_ * update->dt);
+    coupling_seconds_ += std::chrono::duration<double>(t1 - t0).count() +
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
   } catch (const std::exception &e) {
     failure = std::string("fix isph/fluid: ") + e.what();
   }
@@ -832,22 +836,30 @@ void FixIsphFluid::print_progress() {
 }
 
 // Where the fluid's time went since the start, printed after each run (benchmarks parse it).
+// The coupling fixes' share (their before/after calls: gathering the atoms, Terzaghi's test),
+// the moving walls' added-mass solves and, decomposed, the ranks' communication (inside the
+// stages) are printed only where the scene has them. Rank 0's times.
 void FixIsphFluid::post_run() {
   if (comm->me != 0) return;
-  const auto &t = solver_->stage_times();
+  const auto t = solver_->stage_times();
   const double total = wall_seconds_ > 0.0 ? wall_seconds_ : 1.0;
   const double rest = wall_seconds_ - t.neighbours - t.density - t.predictor - t.assembly -
-                      t.solve - t.corrector;
-  char line[640];
-  std::snprintf(line, sizeof line,
-                "fix isph/fluid timing: %ld fluid steps, %.6g s; neighbours %.6g s (%.1f%%), "
-                "density %.6g s (%.1f%%), predictor %.6g s (%.1f%%), ppe_assembly %.6g s "
-                "(%.1f%%), ppe_solve %.6g s (%.1f%%), corrector %.6g s (%.1f%%), rest %.6g s "
-                "(%.1f%%); ppe_iterations_mean %.2f\n",
-                steps_taken_, wall_seconds_, t.neighbours, 100 * t.neighbours / total,
-                t.density, 100 * t.density / total, t.predictor, 100 * t.predictor / total,
-                t.assembly, 100 * t.assembly / total, t.solve, 100 * t.solve / total,
-                t.corrector, 100 * t.corrector / total, rest, 100 * rest / total,
+                      t.solve - t.corrector - t.added_mass - coupling_seconds_;
+  const auto stage = [total](const char *name, double seconds) {
+    char text[96];
+    std::snprintf(text, sizeof text, "%s %.6g s (%.1f%%)", name, seconds, 100 * seconds / total);
+    return std::string(text);
+  };
+  std::string stages = stage("neighbours", t.neighbours) + ", " + stage("density", t.density) + ", " +
+                       stage("predictor", t.predictor) + ", " + stage("ppe_assembly", t.assembly) +
+                       ", " + stage("ppe_solve", t.solve) + ", " + stage("corrector", t.corrector);
+  if (solver_->has_moving_walls()) stages += ", " + stage("added_mass", t.added_mass);
+  if (!couplers_.empty()) stages += ", " + stage("coupling", coupling_seconds_);
+  stages += ", " + stage("rest", rest);
+  if (solver_->decomposed()) stages += ", of which in the stages " + stage("halo", t.halo);
+  char line[1024];
+  std::snprintf(line, sizeof line, "fix isph/fluid timing: %ld fluid steps, %.6g s; %s; ppe_iterations_mean %.2f\n",
+                steps_taken_, wall_seconds_, stages.c_str(),
                 steps_taken_ > 0 ? double(ppe_iterations_) / steps_taken_ : 0.0);
   utils_print(line);
   const auto &e = solver_->effect_runs();

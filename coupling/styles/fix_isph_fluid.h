@@ -107,6 +107,7 @@ private:
   long ppe_warnings_ = 0;
   bool ppe_failure_is_error_ = false;
   double wall_seconds_ = 0.0; // wall time spent in fluid steps
+  double coupling_seconds_ = 0.0; // of which in the couplers' before/after_fluid_step
   long ppe_iterations_ = 0;   // summed over fluid steps
   long steps_taken_ = 0;      // fluid steps taken by this fix (a restart's count from its start)
   long progress_step_ = -1;   // fluid step of the last progress() evaluation

@@ -9,6 +9,7 @@
 #include "isph/neighbours.h"
 
 #include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cmath>
 #include <limits>
@@ -19,6 +20,21 @@
 namespace isph {
 
 namespace {
+
+// Adds the time of the enclosing scope to a counter (the ranks' communication, waits included).
+class CommunicationTimer {
+public:
+  explicit CommunicationTimer(double &seconds) : seconds_(seconds), start_(std::chrono::steady_clock::now()) {}
+  ~CommunicationTimer() {
+    seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+  CommunicationTimer(const CommunicationTimer &) = delete;
+  CommunicationTimer &operator=(const CommunicationTimer &) = delete;
+
+private:
+  double &seconds_;
+  std::chrono::steady_clock::time_point start_;
+};
 
 using detail::FieldBytes;
 
@@ -175,6 +191,7 @@ bool Decomposition::owns(const Vec3 &r) const {
 }
 
 void Decomposition::agree(bool failed, const std::string &message, bool bad_input) const {
+  const CommunicationTimer timer(communication_seconds_);
   const int mine = failed ? rank_ : size_;
   int first = size_;
   MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_);
@@ -190,6 +207,7 @@ void Decomposition::agree(bool failed, const std::string &message, bool bad_inpu
 
 void Decomposition::exchange(int axis, int side, const std::vector<unsigned char> &out,
                              std::vector<unsigned char> &in) const {
+  const CommunicationTimer timer(communication_seconds_);
   const int to = neighbour_[axis][side], from = neighbour_[axis][1 - side];
   unsigned long long sending = out.size(), receiving = 0;
   MPI_Sendrecv(&sending, 1, MPI_UNSIGNED_LONG_LONG, to, tag_count, &receiving, 1,
@@ -346,6 +364,7 @@ void Decomposition::build_ghosts(Particles &particles, double cutoff) {
 
 void Decomposition::forward(const FieldBytes *fields, std::size_t n_fields,
                             std::vector<Vec3> *position) const {
+  const CommunicationTimer timer(communication_seconds_);
   if (!halo_built_)
     throw std::logic_error("isph decomposition: update_ghosts() before build_ghosts()");
   for (std::size_t f = 0; f < n_fields; ++f)
@@ -377,6 +396,7 @@ void Decomposition::update_ghost_positions(std::vector<Vec3> &position) const {
 
 void Decomposition::reverse_add(unsigned char *data, std::size_t element, std::size_t length,
                                 void (*add)(unsigned char *, const unsigned char *)) const {
+  const CommunicationTimer timer(communication_seconds_);
   if (!halo_built_)
     throw std::logic_error("isph decomposition: sum_ghosts_into_owners() before build_ghosts()");
   if (length != n_owned_ + n_ghosts_)
@@ -402,9 +422,12 @@ RowNumbering Decomposition::number_rows(const std::vector<std::uint8_t> &unknown
   RowNumbering rows;
   for (std::size_t i = 0; i < n_owned_; ++i) rows.local += unknown[i] != 0;
   long long local = rows.local, first = 0, global = 0;
-  MPI_Exscan(&local, &first, 1, MPI_LONG_LONG, MPI_SUM, comm_);
+  {
+    const CommunicationTimer timer(communication_seconds_);
+    MPI_Exscan(&local, &first, 1, MPI_LONG_LONG, MPI_SUM, comm_);
+    MPI_Allreduce(&local, &global, 1, MPI_LONG_LONG, MPI_SUM, comm_);
+  }
   if (rank_ == 0) first = 0; // MPI_Exscan leaves rank 0's result undefined
-  MPI_Allreduce(&local, &global, 1, MPI_LONG_LONG, MPI_SUM, comm_);
   rows.first = first;
   rows.global = global;
   rows.row.assign(n_owned_ + n_ghosts_, -1);
@@ -481,6 +504,7 @@ ComponentLabels Decomposition::connected_components(const std::vector<std::int64
 }
 
 std::vector<std::int64_t> Decomposition::union_over_ranks(std::vector<std::int64_t> values) const {
+  const CommunicationTimer timer(communication_seconds_);
   std::sort(values.begin(), values.end());
   values.erase(std::unique(values.begin(), values.end()), values.end());
   int count = static_cast<int>(values.size());
@@ -497,28 +521,33 @@ std::vector<std::int64_t> Decomposition::union_over_ranks(std::vector<std::int64
 }
 
 void Decomposition::sum(std::vector<double> &values) const {
+  const CommunicationTimer timer(communication_seconds_);
   MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE,
                 MPI_SUM, comm_);
 }
 
 void Decomposition::min(std::vector<double> &values) const {
+  const CommunicationTimer timer(communication_seconds_);
   MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE,
                 MPI_MIN, comm_);
 }
 
 double Decomposition::sum(double value) const {
+  const CommunicationTimer timer(communication_seconds_);
   double total = 0.0;
   MPI_Allreduce(&value, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
   return total;
 }
 
 double Decomposition::max(double value) const {
+  const CommunicationTimer timer(communication_seconds_);
   double largest = 0.0;
   MPI_Allreduce(&value, &largest, 1, MPI_DOUBLE, MPI_MAX, comm_);
   return largest;
 }
 
 long long Decomposition::sum(long long value) const {
+  const CommunicationTimer timer(communication_seconds_);
   long long total = 0;
   MPI_Allreduce(&value, &total, 1, MPI_LONG_LONG, MPI_SUM, comm_);
   return total;

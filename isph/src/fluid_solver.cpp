@@ -1424,6 +1424,12 @@ double FluidSolver::wall_extension(std::size_t i, std::size_t j, const Vec3 &r, 
 // force sum of sum_wall_forces (apparent volumes) differentiated the same way:
 // M_a = -dt dF_a / dv_a. In a gap (the water squeezed between a sinking block and the floor) it
 // grows as the gap closes.
+// These solves took 3/4 of the PPE time (the main solve and one per axis, each from zero to the
+// PPE's 1e-8): each now starts from the last step's response of the same particle (by id; 0 for
+// a particle new to the rows or to this rank) and stops at a relative residual of
+// added_mass_tolerance (1e-6) or the PPE's, whichever is looser. M_a only sets the coupling's
+// stabilisation mass (fix isph/wall), whose effect is a transient, so its error of ~1e-6 times
+// the condition number (~(H / r0)^2 ~ 1e3) is far below what matters.
 void FluidSolver::estimate_added_mass(double dt) {
   ++effect_runs_.moving_walls;
   const auto &s = settings_;
@@ -1433,8 +1439,13 @@ void FluidSolver::estimate_added_mass(double dt) {
   const int rows = static_cast<int>(ppe_particle_.size()); // decomposed: the owned unknowns
   const std::vector<std::int64_t> block_of = moving_wall_block_of(); // ghost walls too
   std::vector<double> rhs(rows), dp(rows);
+  SolverControl control = s.ppe;
+  control.tolerance = std::max(control.tolerance, added_mass_tolerance);
   for (std::size_t b = 0; b < wall_blocks_.size(); ++b) {
     Vec3 mass;
+    auto &response = wall_blocks_[b].response; // the last step's dp per particle id and axis
+    std::unordered_map<std::int64_t, Vec3> next;
+    next.reserve(static_cast<std::size_t>(rows));
     for (int a = 0; a < s.dimension; ++a) {
       // d ext_ij / dv = -rho beta_i / dt r_a; the row's rhs is -(source) V_i, source -= c ext
       for (int r = 0; r < rows; ++r) {
@@ -1449,11 +1460,13 @@ void FluidSolver::estimate_added_mass(double dt) {
           d += c * (-rho * beta_[i] / dt * rij[a]);
         }
         rhs[r] = d * row_volume;
-        dp[r] = 0.0;
+        const auto last = response.find(particles_.id[i]);
+        dp[r] = last == response.end() ? 0.0 : last->second[a];
       }
       remove_floating_means(rhs);
-      if (decomposition_) distributed_solver_->solve(distributed_matrix_, rhs, dp, s.ppe);
-      else pressure_solver_->solve(ppe_matrix_, rhs, dp, s.ppe);
+      if (decomposition_) distributed_solver_->solve(distributed_matrix_, rhs, dp, control);
+      else pressure_solver_->solve(ppe_matrix_, rhs, dp, control);
+      for (int r = 0; r < rows; ++r) next[particles_.id[ppe_particle_[r]]][a] = dp[r];
       pin_floating_minima(dp); // the level of a closed volume does not push
       double dF = 0.0;
       for (std::size_t i = 0; i < owned(); ++i) {
@@ -1472,6 +1485,7 @@ void FluidSolver::estimate_added_mass(double dt) {
       if (decomposition_) dF = decomposition_->sum(dF);
       mass[a] = -dt * dF;
     }
+    response = std::move(next);
     wall_blocks_[b].added_mass = mass;
   }
 }
@@ -1965,8 +1979,12 @@ StepReport FluidSolver::step(double dt) {
   else
     report.ppe = pressure_solver_->solve(ppe_matrix_, ppe_rhs_, ppe_solution_, settings_.ppe);
   pin_floating_minima(ppe_solution_); // a floating group's lowest pressure is 0
-  if (!wall_blocks_.empty()) estimate_added_mass(dt);
   times_.solve += seconds_since(t0);
+  if (!wall_blocks_.empty()) {
+    t0 = Clock::now();
+    estimate_added_mass(dt);
+    times_.added_mass += seconds_since(t0);
+  }
   report.ppe_unknowns = decomposition_ ? ppe_global_rows_ : ppe_particle_.size();
   report.pinned = pinned_;
   report.wall_reflections = decomposition_ ? static_cast<long>(decomposition_->sum(static_cast<long long>(wall_reflections_)))

@@ -185,7 +185,13 @@ public:
   double max(double value) const;
   long long sum(long long value) const;
 
+  // Wall-clock seconds spent in this decomposition's communication since its construction:
+  // the ghost exchanges (packing included), migration's exchanges, the reductions and the
+  // collective errors, waits for slower ranks included (the PPE backends' own are not).
+  double communication_seconds() const { return communication_seconds_; }
+
 private:
+  mutable double communication_seconds_ = 0.0;
   // One stage of the ghost exchange: particles `send` go to neighbour[axis][side] (shifted by
   // shift[axis][side]); `count` ghosts arrive from the opposite neighbour into first.. .
   struct Swap {

@@ -16,6 +16,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace isph {
@@ -81,6 +82,10 @@ struct EffectRuns {
 struct StageTimes {
   double neighbours = 0.0, density = 0.0, predictor = 0.0, assembly = 0.0, solve = 0.0,
          corrector = 0.0;
+  double added_mass = 0.0; // the moving walls' added-mass solves (estimate_added_mass)
+  // Decomposed runs: the ghost exchanges, migration and reductions, waits for slower ranks
+  // included; spent inside the stages above (not the PPE backends' own communication).
+  double halo = 0.0;
 };
 
 // Everything a fluid step reads from the steps before it: the particles in their current order
@@ -183,6 +188,7 @@ public:
   // Pressure force of the water on each particle of the block in the last step: the reaction of
   // the wall terms of the pressure gradient Eq. (29) on the water, the SPH form of Eq. (52).
   const std::vector<Vec3> &wall_forces(std::size_t block) const { return wall_blocks_[block].force; }
+  bool has_moving_walls() const { return !wall_blocks_.empty(); }
   // The block's added mass in the last step, per axis: -dF_a / da_a, the change of its pressure
   // force with its acceleration a_w (the same for all its particles), from the step's own PPE.
   Vec3 wall_added_mass(std::size_t block) const { return wall_blocks_[block].added_mass; }
@@ -211,7 +217,11 @@ public:
   const NeighbourList &neighbours() const { return neighbours_; }
   // Sums and maxima over all ranks in a decomposed run (collective there).
   Diagnostics diagnostics() const;
-  const StageTimes &stage_times() const { return times_; }
+  StageTimes stage_times() const {
+    StageTimes t = times_;
+    if (decomposition_) t.halo = decomposition_->communication_seconds();
+    return t;
+  }
   const EffectRuns &effect_runs() const { return effect_runs_; }
   double time() const { return time_; }
   long steps() const { return steps_; }
@@ -339,7 +349,9 @@ private:
                                     // decomposed: no_particle where another rank owns it)
     std::vector<Vec3> force;
     Vec3 added_mass;
+    std::unordered_map<std::int64_t, Vec3> response; // the added-mass solves' dp, a warm start
   };
+  static constexpr double added_mass_tolerance = 1e-6; // see estimate_added_mass
   std::vector<WallBlock> wall_blocks_;
   std::vector<double> levels_;
   std::vector<double> smoothing_; // h_i of each particle (porous scenes, smoothing_follows_volume)
