@@ -347,6 +347,67 @@ void FixTerzaghiDensity::restart(char *buf) {
 
 void FixTerzaghiDensity::before_fluid_step(isph::FluidSolver &) {}
 
+// Eq. (62)-(63) for the real spheres (the first all.size() of `position`, the rest their
+// periodic images), in one pass over the pairs. On several ranks each computes the normals of
+// the spheres LIGGGHTS gave it (its local atoms), from them and every point within r_e of their
+// bounding box, and one sum hands every rank all normals: the pass costs each rank about its
+// share of the pairs instead of all of them (0.16 s a step at 20 000 spheres on one rank).
+std::vector<isph::SurfaceNormal> FixTerzaghiDensity::shared_surface_normals(
+    const GroupAtoms &all, const std::vector<isph::Vec3> &position, const std::vector<double> &volume,
+    const std::vector<bool> &was_piping, const isph::CubicSplineKernel &w) const {
+  const std::size_t n = all.size();
+  if (comm->nprocs == 1) return isph::surface_normals(position, volume, was_piping, w, min_resultant_);
+  std::vector<char> mine(n, 0);
+  for (int i = 0; i < atom->nlocal; ++i) {
+    const auto it = all.index_of_tag.find(atom->tag[i]);
+    if (it != all.index_of_tag.end()) mine[it->second] = 1;
+  }
+  // This rank's spheres first, then the other points within r_e of their bounding box.
+  isph::Vec3 lo(1e300, 1e300, 1e300), hi(-1e300, -1e300, -1e300);
+  std::vector<std::size_t> subset;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!mine[k]) continue;
+    subset.push_back(k);
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], position[k][a]);
+      hi[a] = std::max(hi[a], position[k][a]);
+    }
+  }
+  const std::size_t own = subset.size();
+  const double re = w.support();
+  for (std::size_t k = 0; k < position.size() && own > 0; ++k) {
+    if (k < n && mine[k]) continue;
+    bool near = true;
+    for (int a = 0; a < 3; ++a) near = near && position[k][a] > lo[a] - re && position[k][a] < hi[a] + re;
+    if (near) subset.push_back(k);
+  }
+  std::vector<isph::Vec3> x(subset.size());
+  std::vector<double> v(subset.size());
+  std::vector<bool> piped(subset.size());
+  for (std::size_t m = 0; m < subset.size(); ++m) {
+    x[m] = position[subset[m]];
+    v[m] = volume[subset[m]];
+    piped[m] = was_piping[subset[m]];
+  }
+  const std::vector<isph::SurfaceNormal> part = isph::surface_normals(x, v, piped, w, min_resultant_);
+  std::vector<double> packed(5 * n, 0.0); // normal, defined, resultant of each real sphere
+  for (std::size_t m = 0; m < own; ++m) {
+    double *row = &packed[5 * subset[m]];
+    for (int a = 0; a < 3; ++a) row[a] = part[m].normal[a];
+    row[3] = part[m].defined ? 1.0 : 0.0;
+    row[4] = part[m].resultant;
+  }
+  MPI_Allreduce(MPI_IN_PLACE, packed.data(), static_cast<int>(packed.size()), MPI_DOUBLE, MPI_SUM, world);
+  std::vector<isph::SurfaceNormal> normals(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double *row = &packed[5 * k];
+    normals[k].normal = isph::Vec3(row[0], row[1], row[2]);
+    normals[k].defined = row[3] > 0.5;
+    normals[k].resultant = row[4];
+  }
+  return normals;
+}
+
 // Call order: the fluid fix calls before_fluid_step of every coupler, steps, then
 // after_fluid_step of every coupler, in the order they joined. This fix reads this step's
 // i_s and eps_s from the solver itself (grain_coupling()), not from fix isph/porous's copy, so it
@@ -405,9 +466,7 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
           was_piping.push_back(was_piping[k]);
         }
       }
-  // Eq. (62)-(63) for all spheres in one pass over the pairs.
-  const std::vector<isph::SurfaceNormal> normals =
-      isph::surface_normals(position, volume, was_piping, w, min_resultant_);
+  const std::vector<isph::SurfaceNormal> normals = shared_surface_normals(all, position, volume, was_piping, w);
 
   const auto &s = solver.settings();
   const isph::Vec3 up = s.gravity * (-1.0 / isph::norm(s.gravity));

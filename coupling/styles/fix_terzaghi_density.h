@@ -12,6 +12,7 @@
 // README's reference section.
 #pragma once
 
+#include "atom_exchange.h"
 #include "fix.h"
 #include "fluid_coupler.h"
 
@@ -69,6 +70,11 @@ private:
   void report_settings();
   void write_atoms();
   void refresh_atom_array();
+  std::vector<isph::SurfaceNormal> shared_surface_normals(const GroupAtoms &all,
+                                                          const std::vector<isph::Vec3> &position,
+                                                          const std::vector<double> &volume,
+                                                          const std::vector<bool> &was_piping,
+                                                          const isph::CubicSplineKernel &w) const;
 
   // settings
   std::string porous_id_;

@@ -132,13 +132,18 @@ def test_quicksand_same_on_one_and_two_ranks(isphdem, tmp_path):
     assert_thermo_agrees(tables[1], tables[2])
 
 
-def test_normals_point_out_of_the_bed_across_periodic_sides(isphdem, tmp_path):
+@pytest.mark.parametrize("np", [1, 2, 4])
+def test_normals_point_out_of_the_bed_across_periodic_sides(isphdem, tmp_path, np):
     """Eq. (62) on the quick-sand bed (5 x 5 spheres periodic in x and y, 10 layers): down under
     the bottom layer, up over the top one, and up (Eq. (60), the normal undefined) inside, for
-    the spheres at the periodic sides as for the central ones (their neighbours come as images)."""
+    the spheres at the periodic sides as for the central ones (their neighbours come as images).
+    On 2 and 4 ranks LIGGGHTS cuts the bed into layers (1 x 1 x N), and each rank computes the
+    normals of its own spheres from the points within r_e of them: the same normals."""
     case = ROOT / "cases" / "quicksand" / "in.quicksand"
-    run_script(isphdem, case, tmp_path, variables={"ratio": 0.5, "free": 0, "every": 1,
-                                                   "t_end": 0.002, "dump": 1, "out": "out"})
+    run_script(isphdem, case, tmp_path, np=np, variables={"ratio": 0.5, "free": 0, "every": 1,
+                                                          "t_end": 0.002, "dump": 1, "out": "out"})
+    if np > 1:
+        assert f"1 by 1 by {np} MPI processor grid" in (tmp_path / "log.run").read_text(errors="replace")
     lines = (tmp_path / "out" / "spheres.2.txt").read_text().splitlines()
     header = lines[8].split()[2:]
     rows = [dict(zip(header, map(float, line.split()))) for line in lines[9:]]
