@@ -1860,9 +1860,13 @@ void FluidSolver::control_levels() {
       std::sort(columns.begin(), columns.end(), [&](std::size_t a, std::size_t b) {
         return layer(a) != layer(b) ? layer(a) < layer(b) : a < b;
       });
-      const std::size_t adds = std::min<std::size_t>(static_cast<std::size_t>(count), columns.size());
-      std::vector<Vec3> site(adds);
-      for (std::size_t k = 0; k < adds; ++k) {
+      // A site over every column, tried in that order until `count` are taken: the lowest
+      // columns' sites are the ones a displaced neighbour crowds, and trying only the first
+      // `count` of them starved the breakwater's harbour zone (in 0.6 s it tried 1209 sites,
+      // all among its lowest columns, and could take 8; its level sank 1.6 mm below target).
+      const std::size_t sites = columns.size();
+      std::vector<Vec3> site(sites);
+      for (std::size_t k = 0; k < sites; ++k) {
         const std::size_t c = columns[k];
         Vec3 &r = site[k];
         r[zone.axis] = zone.lo + (static_cast<double>(c % nx) + 0.5) * r0;
@@ -1872,15 +1876,22 @@ void FluidSolver::control_levels() {
       }
       // Not closer than 0.9 r0 to any particle, in the zone or beside it (a disordered or
       // sloshing surface): a particle dropped onto another starts with a pressure spike. This
-      // rank's particles (owned: together the ranks' are all of them), then, below, the sites
-      // taken before.
-      std::vector<double> crowded(adds, 0.0);
-      for (std::size_t k = 0; k < adds; ++k)
-        for (std::size_t i = 0; i < owned() && crowded[k] == 0.0; ++i)
-          if (norm2(s.box.minimum_image(position[i] - site[k])) < 0.81 * r0 * r0) crowded[k] = 1.0;
+      // rank's particles (owned: together the ranks' are all of them) near the zone, binned,
+      // then, below, the sites taken before.
+      std::vector<Vec3> near_zone;
+      Vec3 middle;
+      middle[zone.axis] = 0.5 * (zone.lo + zone.hi);
+      const double reach = 0.5 * (zone.hi - zone.lo) + r0;
+      for (std::size_t i = 0; i < owned(); ++i)
+        if (std::abs(s.box.minimum_image(position[i] - middle)[zone.axis]) < reach) near_zone.push_back(position[i]);
+      PointBins bins;
+      bins.build(near_zone, s.box, 0.9 * r0, grid_lo_, grid_hi_);
+      std::vector<double> crowded(sites, 0.0);
+      for (std::size_t k = 0; k < sites; ++k)
+        bins.for_each_near(site[k], [&](std::uint32_t, const Vec3 &) { crowded[k] = 1.0; });
       sum(crowded);
       std::vector<std::size_t> taken;
-      for (std::size_t k = 0; k < adds; ++k) {
+      for (std::size_t k = 0; k < sites && taken.size() < static_cast<std::size_t>(count); ++k) {
         const Vec3 &r = site[k];
         if (r[up] > s.box.hi[up] || crowded[k] > 0.0) continue;
         bool near_new = false;
