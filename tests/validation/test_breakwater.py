@@ -107,11 +107,10 @@ def test_stage3_piping_starts_harbour_side_and_spreads_seaward(stage3):
 
 
 @pytest.mark.full
-@pytest.mark.xfail(strict=True, reason="measured: the zones hold the levels within 1.4 mm (sea) "
-                                       "and 2.1 mm (harbour; one particle per column per step); "
-                                       "the issue asks 2 mm")
 def test_stage3_levels_held(stage3):
     geometry, summary = stage3
     # The levels the zones hold (water volume over the zone's plan area) within the issue's
-    # 2 mm, from 0.3 s (after the first basin oscillation) to the end.
+    # 2 mm, from 0.3 s (after the first basin oscillation) to the end. Measured (session 8, the
+    # zones' sites tried over all columns): 1.0 mm (sea) and 0.95 mm (harbour); before, when
+    # the harbour zone tried only its lowest columns' sites, 1.4 and 2.1 mm.
     assert summary["sea_zone_error_cm"] < 0.2 and summary["harbour_zone_error_cm"] < 0.2
