@@ -526,6 +526,13 @@ void Decomposition::sum(std::vector<double> &values) const {
                 MPI_SUM, comm_);
 }
 
+void Decomposition::sum(std::vector<Vec3> &values) const {
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 is three packed doubles");
+  const CommunicationTimer timer(communication_seconds_);
+  MPI_Allreduce(MPI_IN_PLACE, reinterpret_cast<double *>(values.data()), static_cast<int>(3 * values.size()),
+                MPI_DOUBLE, MPI_SUM, comm_);
+}
+
 void Decomposition::min(std::vector<double> &values) const {
   const CommunicationTimer timer(communication_seconds_);
   MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE,

@@ -347,6 +347,18 @@ std::size_t FluidSolver::add_moving_walls(const std::vector<Vec3> &positions, st
   return wall_blocks_.size() - 1;
 }
 
+// The block a moving-wall particle id belongs to (-1 for none) and its place in the block.
+std::int64_t FluidSolver::wall_block_of_id(std::int64_t id, std::size_t *member) const {
+  for (std::size_t b = 0; b < wall_blocks_.size(); ++b) {
+    const std::int64_t k = id - wall_blocks_[b].first_id;
+    if (k >= 0 && k < static_cast<std::int64_t>(wall_blocks_[b].force.size())) {
+      if (member) *member = static_cast<std::size_t>(k);
+      return static_cast<std::int64_t>(b);
+    }
+  }
+  return -1;
+}
+
 // Each block's members are the particles with ids first_id, first_id + 1, ...: find where the
 // cell sort put them. Decomposed runs: among the owned particles (call with no ghosts present);
 // the members another rank owns get no_particle.
@@ -355,29 +367,17 @@ void FluidSolver::locate_moving_walls() {
   for (auto &block : wall_blocks_) block.index.assign(block.force.size(), no_particle);
   for (std::size_t i = 0; i < owned(); ++i) {
     if (particles_.kind[i] != Kind::moving_wall) continue;
-    for (auto &block : wall_blocks_) {
-      const std::int64_t k = particles_.id[i] - block.first_id;
-      if (k >= 0 && k < static_cast<std::int64_t>(block.index.size())) {
-        block.index[static_cast<std::size_t>(k)] = i;
-        break;
-      }
-    }
+    std::size_t k = 0;
+    const std::int64_t b = wall_block_of_id(particles_.id[i], &k);
+    if (b >= 0) wall_blocks_[static_cast<std::size_t>(b)].index[k] = i;
   }
 }
 
-// The block of each particle (owned and ghosts) by its id, -1 for none.
+// The block of each particle (owned and ghosts), -1 for none.
 std::vector<std::int64_t> FluidSolver::moving_wall_block_of() const {
   std::vector<std::int64_t> block_of(particles_.size(), -1);
-  for (std::size_t i = 0; i < particles_.size(); ++i) {
-    if (particles_.kind[i] != Kind::moving_wall) continue;
-    for (std::size_t b = 0; b < wall_blocks_.size(); ++b) {
-      const std::int64_t k = particles_.id[i] - wall_blocks_[b].first_id;
-      if (k >= 0 && k < static_cast<std::int64_t>(wall_blocks_[b].force.size())) {
-        block_of[i] = static_cast<std::int64_t>(b);
-        break;
-      }
-    }
-  }
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    if (particles_.kind[i] == Kind::moving_wall) block_of[i] = wall_block_of_id(particles_.id[i]);
   return block_of;
 }
 
@@ -1444,8 +1444,11 @@ void FluidSolver::estimate_added_mass(double dt) {
   for (std::size_t b = 0; b < wall_blocks_.size(); ++b) {
     Vec3 mass;
     auto &response = wall_blocks_[b].response; // the last step's dp per particle id and axis
-    std::unordered_map<std::int64_t, Vec3> next;
-    next.reserve(static_cast<std::size_t>(rows));
+    std::vector<Vec3> start(static_cast<std::size_t>(rows));
+    for (int r = 0; r < rows; ++r) {
+      const auto last = response.find(particles_.id[ppe_particle_[r]]);
+      if (last != response.end()) start[r] = last->second;
+    }
     for (int a = 0; a < s.dimension; ++a) {
       // d ext_ij / dv = -rho beta_i / dt r_a; the row's rhs is -(source) V_i, source -= c ext
       for (int r = 0; r < rows; ++r) {
@@ -1460,13 +1463,12 @@ void FluidSolver::estimate_added_mass(double dt) {
           d += c * (-rho * beta_[i] / dt * rij[a]);
         }
         rhs[r] = d * row_volume;
-        const auto last = response.find(particles_.id[i]);
-        dp[r] = last == response.end() ? 0.0 : last->second[a];
+        dp[r] = start[r][a];
       }
       remove_floating_means(rhs);
       if (decomposition_) distributed_solver_->solve(distributed_matrix_, rhs, dp, control);
       else pressure_solver_->solve(ppe_matrix_, rhs, dp, control);
-      for (int r = 0; r < rows; ++r) next[particles_.id[ppe_particle_[r]]][a] = dp[r];
+      for (int r = 0; r < rows; ++r) start[r][a] = dp[r];
       pin_floating_minima(dp); // the level of a closed volume does not push
       double dF = 0.0;
       for (std::size_t i = 0; i < owned(); ++i) {
@@ -1485,7 +1487,8 @@ void FluidSolver::estimate_added_mass(double dt) {
       if (decomposition_) dF = decomposition_->sum(dF);
       mass[a] = -dt * dF;
     }
-    response = std::move(next);
+    response.clear();
+    for (int r = 0; r < rows; ++r) response[particles_.id[ppe_particle_[r]]] = start[r];
     wall_blocks_[b].added_mass = mass;
   }
 }
@@ -1587,23 +1590,11 @@ void FluidSolver::couple_grains() {
       });
     }
   }
-  if (decomposition_) { // the sums of every rank's water, packed into one reduction
-    std::vector<double> sums;
-    sums.reserve(16 * G + 3);
-    for (const auto *f : {&water, &wall, &eps, &head}) sums.insert(sums.end(), f->begin(), f->end());
-    for (const auto *f : {&velocity, &grad_p, &head_gradient, &c.drag})
-      for (const Vec3 &v : *f) sums.insert(sums.end(), {v.x, v.y, v.z});
-    sums.insert(sums.end(), {c.reaction.x, c.reaction.y, c.reaction.z});
-    decomposition_->sum(sums);
-    const double *at = sums.data();
-    for (auto *f : {&water, &wall, &eps, &head})
-      for (double &v : *f) v = *at++;
-    for (auto *f : {&velocity, &grad_p, &head_gradient, &c.drag})
-      for (Vec3 &v : *f) {
-        v = Vec3(at[0], at[1], at[2]);
-        at += 3;
-      }
-    c.reaction = Vec3(at[0], at[1], at[2]);
+  if (decomposition_) { // every rank's water's share, summed
+    for (auto *f : {&water, &wall, &eps, &head}) decomposition_->sum(*f);
+    std::vector<Vec3> reaction{c.reaction};
+    for (auto *f : {&velocity, &grad_p, &head_gradient, &c.drag, &reaction}) decomposition_->sum(*f);
+    c.reaction = reaction[0];
   }
   const double floor = grain_options_.porosity_floor;
   for (std::size_t g = 0; g < G; ++g) {
@@ -1661,20 +1652,11 @@ void FluidSolver::sum_wall_forces(double dt) {
   // Decomposed: the terms at ghost walls go to their owners, and every rank gets every
   // member's force (the blocks' members end to end, summed over the ranks).
   if (decomposition_) decomposition_->sum_ghosts_into_owners(force);
-  std::vector<double> members;
-  for (auto &block : wall_blocks_)
-    for (std::size_t k = 0; k < block.index.size(); ++k) {
+  for (auto &block : wall_blocks_) {
+    for (std::size_t k = 0; k < block.index.size(); ++k)
       block.force[k] = block.index[k] == no_particle ? Vec3() : force[block.index[k]];
-      if (decomposition_) members.insert(members.end(), {block.force[k].x, block.force[k].y, block.force[k].z});
-    }
-  if (!decomposition_) return;
-  decomposition_->sum(members);
-  std::size_t m = 0;
-  for (auto &block : wall_blocks_)
-    for (auto &f : block.force) {
-      f = Vec3(members[m], members[m + 1], members[m + 2]);
-      m += 3;
-    }
+    if (decomposition_) decomposition_->sum(block.force);
+  }
 }
 
 // Particle shifting after Skillen, Lind, Stansby & Rogers (2013): not in the paper; it keeps the

@@ -172,6 +172,7 @@ public:
   std::vector<std::int64_t> union_over_ranks(std::vector<std::int64_t> values) const;
   // Element-wise sums and minima over the ranks, in place (vectors of equal length on all).
   void sum(std::vector<double> &values) const;
+  void sum(std::vector<Vec3> &values) const; // component-wise
   void min(std::vector<double> &values) const;
 
   // Collective error: throws std::runtime_error on every rank if `failed` on any, with the

@@ -283,6 +283,7 @@ private:
   void shift(double dt);
   Vec3 wall_pressure_gradient_extension(std::size_t wall) const;
   void locate_moving_walls();
+  std::int64_t wall_block_of_id(std::int64_t id, std::size_t *member = nullptr) const;
   std::vector<std::int64_t> moving_wall_block_of() const;
   void couple_grains();
   void sum_wall_forces(double dt);
