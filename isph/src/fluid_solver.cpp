@@ -1172,37 +1172,33 @@ void FluidSolver::assemble_ppe(double dt) {
     // volumes differ (water that entered a porous zone swells to r0^d / eps), so CG sees a
     // symmetric matrix; the equations are unchanged.
     const double row_volume = particles_.mass[i] / operator_density(i);
-    // Eq. (26): divergence of the predicted Darcy velocity.
-    const double div = divergence_volume(nb, i, [&](std::size_t j) {
-      return operator_density(j);
-    }, [&](std::size_t j) {
-      if (kind[j] == Kind::moving_wall) return predicted_velocity_[i]; // in the Neumann term
-      if (is_wall(kind[j]))
-        return particles_.velocity[j] + (body - particles_.acceleration[j]) * (dt / beta_i);
-      return predicted_velocity_[j];
-    });
-    // Eq. (31): C_r/eps (rho_f/dt div + gamma (rho_hat - <rho_hat>)/dt^2). The factor C_r/eps
-    // (here beta, which adds the implicit resistance) moves into the Laplacian as the pair
-    // coefficient K_ij = (1/beta_i + 1/beta_j) / 2: the same as Eq. (31) inside a uniform zone;
-    // where beta jumps (open water on a porous layer) it is the mean that makes still water, with
-    // v* = g dt / beta on both sides, an exact discrete solution. Eq. (31) as written (K = 1,
-    // source times beta_i) is not: it drives spurious flow at the interface.
-    double source = rho / dt * div +
-                    s.gamma * (rho_hat_i - particles_.apparent_density[i]) / (dt * dt);
-    // Eq. (27), one coefficient per neighbour.
+    // One pass over the neighbours gives both the divergence of the predicted Darcy velocity
+    // (Eq. (26), the volume form of divergence_volume) and the Laplacian's coefficients
+    // (Eq. (27), laplacian_volume_coefficient), from one r_ij, kernel gradient and volume V_j.
+    // A moving wall's velocity enters through the Neumann term (its value is v*_i here); a
+    // fixed wall's is its own plus the body force it does not feel.
+    const Vec3 v_i = predicted_velocity_[i];
+    double div = 0.0, wall_term = 0.0;
     int slot = A.row_start[r] + 1;
     double diagonal = 0.0;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
       const Vec3 rij = nb.r_ij(i, j);
+      const double r2 = norm2(rij);
+      const double factor = nb.gradient_factor(i, j, std::sqrt(r2));
+      const double volume_j = nb.mass(i, j) / operator_density(j);
+      const double laplacian = 2.0 * volume_j * r2 * factor / (r2 + nb.eta2);
+      Vec3 v_j = predicted_velocity_[j];
+      if (kind[j] == Kind::moving_wall) v_j = v_i;
+      else if (is_wall(kind[j]))
+        v_j = particles_.velocity[j] + (body - particles_.acceleration[j]) * (dt / beta_i);
+      div += volume_j * dot(v_j - v_i, rij * factor);
       if (is_wall(kind[j])) {
-        const double c = laplacian_volume_coefficient(nb, i, j, rij, nb.mass(i, j) / operator_density(j)) / beta_i;
         // Known wall term: c (p_w - p_i) with the hydrostatic extension.
-        source -= c * wall_extension(i, j, rij, dt);
+        wall_term += laplacian / beta_i * wall_extension(i, j, rij, dt);
         continue;
       }
-      const double c = laplacian_volume_coefficient(nb, i, j, rij, nb.mass(i, j) / operator_density(j)) *
-                       0.5 * (1.0 / beta_i + 1.0 / beta_[j]);
+      const double c = laplacian * 0.5 * (1.0 / beta_i + 1.0 / beta_[j]);
       diagonal += c;
       if (ppe_row_[j] >= 0) {
         A.column[slot] = ppe_row_[j];
@@ -1210,6 +1206,15 @@ void FluidSolver::assemble_ppe(double dt) {
         ++slot;
       } // free-surface neighbour: p_j = 0 adds only to the diagonal
     }
+    // Eq. (31): C_r/eps (rho_f/dt div + gamma (rho_hat - <rho_hat>)/dt^2). The factor C_r/eps
+    // (here beta, which adds the implicit resistance) moves into the Laplacian as the pair
+    // coefficient K_ij = (1/beta_i + 1/beta_j) / 2: the same as Eq. (31) inside a uniform zone;
+    // where beta jumps (open water on a porous layer) it is the mean that makes still water, with
+    // v* = g dt / beta on both sides, an exact discrete solution. Eq. (31) as written (K = 1,
+    // source times beta_i) is not: it drives spurious flow at the interface.
+    const double source = rho / dt * div +
+                          s.gamma * (rho_hat_i - particles_.apparent_density[i]) / (dt * dt) -
+                          wall_term;
     A.column[A.row_start[r]] = r;
     A.value[A.row_start[r]] = diagonal * row_volume;
     ppe_rhs_[r] = -source * row_volume;

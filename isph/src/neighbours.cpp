@@ -129,6 +129,40 @@ void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, dou
     }
   }
 
+  // Bounded axes only (the decomposed runs' grids, and most scenes): the cells next to i along
+  // x are consecutive in the cell order, so each of the (up to) 9 rows of cells is one range of
+  // positions copied in that order, and a candidate is appended without a branch (the slot is
+  // written, the count advances if it is a neighbour). The order of the neighbours is the
+  // cell-by-cell order of the general search below.
+  if (!any_periodic) {
+    sorted_position_.resize(n);
+    for (std::size_t s = 0; s < n; ++s) sorted_position_[s] = position[sorted_[s]];
+  }
+  auto search_rows = [&](std::size_t i, std::vector<std::uint32_t> &buffer, std::size_t used) {
+    const Vec3 xi = position[i];
+    const std::uint32_t cell = cell_of_[i];
+    const int cx = static_cast<int>(cell % cells_[0]);
+    const int cy = static_cast<int>((cell / cells_[0]) % cells_[1]);
+    const int cz = static_cast<int>(cell / (static_cast<std::size_t>(cells_[0]) * cells_[1]));
+    const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, cells_[0] - 1);
+    for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, cells_[2] - 1); ++z)
+      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, cells_[1] - 1); ++y) {
+        const std::size_t row = (static_cast<std::size_t>(z) * cells_[1] + y) * cells_[0];
+        const std::uint32_t s0 = cell_start_[row + x0], s1 = cell_start_[row + x1 + 1];
+        if (used + (s1 - s0) > buffer.size()) buffer.resize(2 * (used + (s1 - s0)));
+        std::uint32_t *out = buffer.data() + used;
+        std::size_t count = 0;
+        for (std::uint32_t s = s0; s < s1; ++s) {
+          const Vec3 d = sorted_position_[s] - xi;
+          const std::uint32_t j = sorted_[s];
+          out[count] = j;
+          count += (norm2(d) < cutoff2) & (j != i);
+        }
+        used += count;
+      }
+    return used;
+  };
+
   // One search pass: each thread takes a contiguous block of particles and appends their
   // neighbours to its own buffer; the blocks are then copied into place behind the offsets.
   offset_.assign(n + 1, 0);
@@ -137,6 +171,7 @@ void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, dou
   threads = omp_get_max_threads();
 #endif
   buffers_.resize(threads);
+  used_.assign(threads, 0);
 #pragma omp parallel num_threads(threads)
   {
     int t = 0;
@@ -145,12 +180,19 @@ void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, dou
 #endif
     const std::size_t first = n * t / threads, last = n * (t + 1) / threads;
     auto &buffer = buffers_[t];
-    buffer.clear();
+    std::size_t used = 0;
     for (std::size_t i = first; i < last; ++i) {
-      if (needs_list_[i])
-        for_each_neighbour(i, [&buffer](std::uint32_t j) { buffer.push_back(j); });
-      offset_[i + 1] = static_cast<std::uint32_t>(buffer.size());
+      if (needs_list_[i]) {
+        if (!any_periodic) used = search_rows(i, buffer, used);
+        else
+          for_each_neighbour(i, [&buffer, &used](std::uint32_t j) {
+            if (used == buffer.size()) buffer.resize(2 * used + 64);
+            buffer[used++] = j;
+          });
+      }
+      offset_[i + 1] = static_cast<std::uint32_t>(used);
     }
+    used_[t] = used;
 #pragma omp barrier
 #pragma omp single
     {
@@ -159,11 +201,12 @@ void NeighbourList::build(const std::vector<Vec3> &position, const Box &box, dou
       for (int b = 0; b < threads; ++b) {
         const std::size_t lo = n * b / threads, hi = n * (b + 1) / threads;
         for (std::size_t i = lo; i < hi; ++i) offset_[i + 1] += base;
-        base += static_cast<std::uint32_t>(buffers_[b].size());
+        base += static_cast<std::uint32_t>(used_[b]);
       }
       neighbour_.resize(base);
     }
-    std::copy(buffer.begin(), buffer.end(), neighbour_.begin() + offset_[first]);
+    std::copy(buffer.begin(), buffer.begin() + static_cast<std::ptrdiff_t>(used),
+              neighbour_.begin() + offset_[first]);
   }
 }
 

@@ -5,6 +5,9 @@
 // part into private buffers that are summed after each product.
 #include "isph/pressure_solver.h"
 
+#include "sparse_rows.h"
+#include "ssor_cg.h"
+
 #include <cmath>
 #include <vector>
 
@@ -114,14 +117,8 @@ private:
     if (threads == 1) {
       for (int i = 0; i < n; ++i) y[i] = diagonal_[i] * x[i];
       for (int i = 0; i < n; ++i) {
-        const double xi = x[i];
-        double sum = 0.0;
-        for (int k = start_[i]; k < start_[i + 1]; ++k) {
-          const int j = column_[k];
-          sum += value_[k] * x[j];
-          y[j] += value_[k] * xi;
-        }
-        y[i] += sum;
+        y[i] += detail::row_dot_scatter(column_.data(), value_.data(), start_[i], start_[i + 1],
+                                        x.data(), x[i], y.data());
       }
       return;
     }
@@ -157,10 +154,30 @@ private:
   std::vector<double> value_, diagonal_, inverse_diagonal_, scatter_;
 };
 
+// SSOR-preconditioned CG (ssor_cg.h), one block: the whole system.
+class SsorCg final : public PressureSolver {
+public:
+  std::string name() const override { return "isph-ssor"; }
+
+  SolveReport solve(const CsrMatrix &A, const std::vector<double> &b, std::vector<double> &x,
+                    const SolverControl &control) override {
+    if (A.rows == 0) return SolveReport{0, 0.0, true};
+    std::vector<double> diagonal(A.rows, 0.0);
+    for (int i = 0; i < A.rows; ++i)
+      for (int k = A.row_start[i]; k < A.row_start[i + 1]; ++k)
+        if (A.column[k] == i) diagonal[i] += A.value[k];
+    const detail::ScaledBlock block = detail::scale_block(A.rows, A.row_start, A.column, A.value, diagonal);
+    return detail::ssor_cg(block, detail::ssor_relaxation, b, x, control, [](std::vector<double> &) {},
+                           [](double *, int) {});
+  }
+};
+
 } // namespace
 
 std::unique_ptr<PressureSolver> make_builtin_pressure_solver() {
   return std::make_unique<SymmetricJacobiCg>();
 }
+
+std::unique_ptr<PressureSolver> make_ssor_pressure_solver() { return std::make_unique<SsorCg>(); }
 
 } // namespace isph

@@ -69,13 +69,15 @@ public:
 
 std::unique_ptr<PressureSolver> make_hypre_pressure_solver();   // pressure_solver_hypre.cpp
 std::unique_ptr<PressureSolver> make_builtin_pressure_solver(); // pressure_solver_cg.cpp
+std::unique_ptr<PressureSolver> make_ssor_pressure_solver();    // pressure_solver_cg.cpp
 
 std::vector<std::string> pressure_solver_names() {
-  return {"isph-cg", "eigen-cg", "eigen-ic", "hypre-amg"};
+  return {"isph-cg", "isph-ssor", "eigen-cg", "eigen-ic", "hypre-amg"};
 }
 
 std::unique_ptr<PressureSolver> make_pressure_solver(const std::string &name) {
   if (name == "isph-cg") return make_builtin_pressure_solver();
+  if (name == "isph-ssor") return make_ssor_pressure_solver();
   if (name == "eigen-cg") return std::make_unique<EigenJacobiCg>();
   if (name == "eigen-ic") return std::make_unique<EigenIncompleteCholeskyCg>();
   if (name == "hypre-amg") return make_hypre_pressure_solver();

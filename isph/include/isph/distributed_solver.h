@@ -39,7 +39,8 @@ public:
 };
 
 // Names accepted: "hypre-amg" (CG preconditioned by a BoomerAMG V-cycle, the settings of the
-// serial backend), "isph-cg" (Jacobi-preconditioned CG). Throws std::invalid_argument listing
+// serial backend), "isph-cg" (Jacobi-preconditioned CG), "isph-ssor" (CG preconditioned by
+// SSOR sweeps over each rank's own block: block SSOR, so its iterations grow with the ranks). Throws std::invalid_argument listing
 // the valid names for anything else. The communicator must outlive the solver.
 std::unique_ptr<DistributedPressureSolver> make_distributed_pressure_solver(const std::string &name,
                                                                             MPI_Comm comm);

@@ -52,7 +52,9 @@ private:
   std::vector<std::uint32_t> cell_of_, cell_start_, sorted_;
   std::vector<std::uint32_t> offset_, neighbour_;
   std::vector<std::uint8_t> cell_active_, needs_list_;
+  std::vector<Vec3> sorted_position_; // positions in cell order (bounded grids)
   std::vector<std::vector<std::uint32_t>> buffers_; // one per thread, kept between builds
+  std::vector<std::size_t> used_;                   // entries of each buffer in this build
 };
 
 } // namespace isph

@@ -2,8 +2,8 @@
 //
 // The PPE matrix is assembled by the fluid solver as a symmetric positive definite system
 // A p = b in compressed-row form (the negative of the Laplacian of Eq. (27), Dirichlet rows of
-// free-surface particles removed). Backends: Eigen's preconditioned CG (serial), and hypre
-// BoomerAMG-PCG; the system distributed over MPI ranks (global rows) goes through
+// free-surface particles removed). Backends: the project's Jacobi and SSOR CG, Eigen's
+// preconditioned CG (serial), and hypre BoomerAMG-PCG; the system distributed over MPI ranks (global rows) goes through
 // isph/distributed_solver.h instead. Every solve is warm-started from x.
 #pragma once
 
@@ -43,8 +43,9 @@ public:
                             std::vector<double> &x, const SolverControl &control) = 0;
 };
 
-// Names accepted: "eigen-cg" (Jacobi-preconditioned CG), "eigen-ic" (incomplete-Cholesky CG),
-// "hypre-amg" (CG preconditioned by a BoomerAMG V-cycle).
+// Names accepted: "isph-cg" (Jacobi-preconditioned CG on the upper triangle), "isph-ssor"
+// (SSOR-preconditioned CG, Eisenstat's trick), "eigen-cg" (Jacobi-preconditioned CG),
+// "eigen-ic" (incomplete-Cholesky CG), "hypre-amg" (CG preconditioned by a BoomerAMG V-cycle).
 // Throws std::invalid_argument listing the valid names for anything else.
 std::unique_ptr<PressureSolver> make_pressure_solver(const std::string &name);
 std::vector<std::string> pressure_solver_names();

@@ -93,7 +93,7 @@ TEST(PressureSolver, WarmStartFromSolutionNeedsNoIteration) {
   const auto b = multiply(A, x_true);
   isph::SolverControl control;
   control.tolerance = 1e-8;
-  for (const auto &name : {std::string("isph-cg"), std::string("eigen-cg")}) {
+  for (const auto &name : {std::string("isph-cg"), std::string("isph-ssor"), std::string("eigen-cg")}) {
     auto solver = isph::make_pressure_solver(name);
     auto x = x_true;
     const auto report = solver->solve(A, b, x, control);

@@ -156,9 +156,10 @@ void solve_scene(bool half) {
       for (const auto &reference : serial_x) off += std::abs(xi - reference[s]) > 1e-7 * scale;
     }
     EXPECT_EQ(isph_test::sum_over_ranks(off), 0) << name;
-    // Warm start from the solution: nothing (isph-cg) or next to nothing (hypre) left to do.
+    // Warm start from the solution: nothing (isph-cg, isph-ssor: their first residual is the
+    // true one) or next to nothing (hypre) left to do.
     const auto again = solver->solve(A, b, x, control);
-    EXPECT_LE(again.iterations, name == "isph-cg" ? 0 : 1) << name;
+    EXPECT_LE(again.iterations, name == "hypre-amg" ? 1 : 0) << name;
     if (isph_test::world_rank() == 0)
       std::printf("[          ] %s%s: %lld unknowns, %d rank(s): %d iterations (serial: eigen-cg "
                   "%d, hypre-amg %d); warm restart %d\n",

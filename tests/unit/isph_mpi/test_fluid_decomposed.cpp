@@ -105,6 +105,10 @@ TEST(FluidDecomposed, DamBreakMatchesSerialHypre) { compare_with_serial("hypre-a
 
 TEST(FluidDecomposed, DamBreakMatchesSerialJacobiCg) { compare_with_serial("isph-cg", "isph-cg"); }
 
+// Block SSOR over the ranks: a preconditioner that changes with the rank count, the same
+// solution to the PPE tolerance.
+TEST(FluidDecomposed, DamBreakMatchesSerialSsor) { compare_with_serial("isph-ssor", "isph-ssor"); }
+
 // 1000 steps (0.2 s) of a column 0.12 m wide in a 0.4 m tank (the 0.24 m tank's run-up would
 // leave it over the top): the surge crosses the sub-boxes and reaches the far wall; every
 // particle is still there, once.
