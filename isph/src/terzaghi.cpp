@@ -100,45 +100,65 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
     for (std::size_t i = 0; i < n; ++i) sorted[fill[cell_of[i]]++] = i;
   }
 
-  std::vector<Vec3> sum(n);
-  std::vector<double> gross(n, 0.0);
-  // The pair (i, j), i != j: grad W(x_j - x_i) V_j onto i when j is stable, and its opposite
-  // V_i onto j when i is (Eq. 63).
-  auto pair = [&](std::size_t i, std::size_t j) {
-    const Vec3 r_ij = position[j] - position[i];
-    const double r2 = norm2(r_ij);
-    if (!(r2 < re2)) return;
-    const double r = std::sqrt(r2);
-    const double factor = w.gradient_factor(r);
-    const Vec3 g = r_ij * factor;
-    const double g_len = std::abs(factor) * r;
-    if (!piping[j]) {
-      sum[i] += g * volume[j];
-      gross[i] += g_len * volume[j];
-    }
-    if (!piping[i]) {
-      sum[j] -= g * volume[i];
-      gross[j] += g_len * volume[i];
+  // The points in cell order (positions, volumes, stable flags), so that the cells of one row
+  // along x are one contiguous range.
+  std::vector<Vec3> x(n);
+  std::vector<double> v(n), stable(n);
+  for (std::size_t s = 0; s < n; ++s) {
+    x[s] = position[sorted[s]];
+    v[s] = volume[sorted[s]];
+    stable[s] = piping[sorted[s]] ? 0.0 : 1.0;
+  }
+  std::vector<Vec3> sum_sorted(n);
+  std::vector<double> gross_sorted(n, 0.0);
+  // Each pair (a, b) once: grad W(x_b - x_a) V_b onto a when b is stable, and its opposite
+  // V_a onto b when a is (Eq. 63).
+  const auto pairs = [&](std::size_t a, std::size_t b0, std::size_t b1, Vec3 &sum_a, double &gross_a) {
+    const Vec3 xa = x[a];
+    const double va = v[a] * stable[a];
+    for (std::size_t b = b0; b < b1; ++b) {
+      const Vec3 r_ab = x[b] - xa;
+      const double r2 = norm2(r_ab);
+      if (!(r2 < re2)) continue;
+      const double r = std::sqrt(r2);
+      const double factor = w.gradient_factor(r);
+      const Vec3 g = r_ab * factor;
+      const double g_len = std::abs(factor) * r;
+      const double vb = v[b] * stable[b];
+      sum_a += g * vb;
+      gross_a += g_len * vb;
+      sum_sorted[b] -= g * va;
+      gross_sorted[b] += g_len * va;
     }
   };
   for (long cz = 0; cz < cells[2]; ++cz)
     for (long cy = 0; cy < cells[1]; ++cy)
       for (long cx = 0; cx < cells[0]; ++cx) {
         const std::size_t c = static_cast<std::size_t>((cz * cells[1] + cy) * cells[0] + cx);
-        for (std::size_t a = start[c]; a < start[c + 1]; ++a)
-          for (std::size_t b = a + 1; b < start[c + 1]; ++b) pair(sorted[a], sorted[b]);
-        // The cells "after" c within the reach (each pair of cells once).
-        for (long dz = 0; dz <= reach; ++dz)
-          for (long dy = -reach; dy <= reach; ++dy)
-            for (long dx = -reach; dx <= reach; ++dx) {
-              if (dz == 0 && (dy < 0 || (dy == 0 && dx <= 0))) continue;
-              const long nx = cx + dx, ny = cy + dy, nz = cz + dz;
-              if (nx < 0 || ny < 0 || nz >= cells[2] || nx >= cells[0] || ny >= cells[1]) continue;
-              const std::size_t d = static_cast<std::size_t>((nz * cells[1] + ny) * cells[0] + nx);
-              for (std::size_t a = start[c]; a < start[c + 1]; ++a)
-                for (std::size_t b = start[d]; b < start[d + 1]; ++b) pair(sorted[a], sorted[b]);
+        const long x0 = std::max(cx - reach, 0L), x1 = std::min(cx + reach, cells[0] - 1);
+        for (std::size_t a = start[c]; a < start[c + 1]; ++a) {
+          Vec3 sum_a;
+          double gross_a = 0.0;
+          // The rest of this cell and the cells after it along x.
+          pairs(a, a + 1, start[c + static_cast<std::size_t>(x1 - cx) + 1], sum_a, gross_a);
+          // The rows "after" this one within the reach.
+          for (long dz = 0; dz <= reach; ++dz)
+            for (long dy = dz == 0 ? 1 : -reach; dy <= reach; ++dy) {
+              const long ny = cy + dy, nz = cz + dz;
+              if (ny < 0 || ny >= cells[1] || nz >= cells[2]) continue;
+              const std::size_t row = static_cast<std::size_t>((nz * cells[1] + ny) * cells[0]);
+              pairs(a, start[row + x0], start[row + x1 + 1], sum_a, gross_a);
             }
+          sum_sorted[a] += sum_a;
+          gross_sorted[a] += gross_a;
+        }
       }
+  std::vector<Vec3> sum(n);
+  std::vector<double> gross(n, 0.0);
+  for (std::size_t s = 0; s < n; ++s) {
+    sum[sorted[s]] = sum_sorted[s];
+    gross[sorted[s]] = gross_sorted[s];
+  }
   for (std::size_t i = 0; i < n; ++i) {
     SurfaceNormal &o = out[i];
     const double length = norm(sum[i]);
