@@ -117,8 +117,17 @@ private:
     if (threads == 1) {
       for (int i = 0; i < n; ++i) y[i] = diagonal_[i] * x[i];
       for (int i = 0; i < n; ++i) {
-        y[i] += detail::row_dot_scatter(column_.data(), value_.data(), start_[i], start_[i + 1],
-                                        x.data(), x[i], y.data());
+        // One running sum, not detail::row_dot_scatter's four: those were 12 % faster on the
+        // 64k dam break's solve, but the round-off they change shot a particle out of the
+        // violent-impact hard case (tests/stability, README "Open": its stability is marginal).
+        const double xi = x[i];
+        double sum = 0.0;
+        for (int k = start_[i]; k < start_[i + 1]; ++k) {
+          const int j = column_[k];
+          sum += value_[k] * x[j];
+          y[j] += value_[k] * xi;
+        }
+        y[i] += sum;
       }
       return;
     }
