@@ -1178,7 +1178,11 @@ void FluidSolver::assemble_ppe(double dt) {
     // A moving wall's velocity enters through the Neumann term (its value is v*_i here); a
     // fixed wall's is its own plus the body force it does not feel.
     const Vec3 v_i = predicted_velocity_[i];
-    double div = 0.0, wall_term = 0.0;
+    double div = 0.0;
+    // The known wall terms, subtracted from the source in the neighbours' order once the
+    // divergence is complete (the order of the two-pass assembly, to the last bit).
+    static thread_local std::vector<double> wall_terms;
+    wall_terms.clear();
     int slot = A.row_start[r] + 1;
     double diagonal = 0.0;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
@@ -1195,7 +1199,7 @@ void FluidSolver::assemble_ppe(double dt) {
       div += volume_j * dot(v_j - v_i, rij * factor);
       if (is_wall(kind[j])) {
         // Known wall term: c (p_w - p_i) with the hydrostatic extension.
-        wall_term += laplacian / beta_i * wall_extension(i, j, rij, dt);
+        wall_terms.push_back(laplacian / beta_i * wall_extension(i, j, rij, dt));
         continue;
       }
       const double c = laplacian * 0.5 * (1.0 / beta_i + 1.0 / beta_[j]);
@@ -1212,9 +1216,9 @@ void FluidSolver::assemble_ppe(double dt) {
     // where beta jumps (open water on a porous layer) it is the mean that makes still water, with
     // v* = g dt / beta on both sides, an exact discrete solution. Eq. (31) as written (K = 1,
     // source times beta_i) is not: it drives spurious flow at the interface.
-    const double source = rho / dt * div +
-                          s.gamma * (rho_hat_i - particles_.apparent_density[i]) / (dt * dt) -
-                          wall_term;
+    double source = rho / dt * div +
+                    s.gamma * (rho_hat_i - particles_.apparent_density[i]) / (dt * dt);
+    for (const double term : wall_terms) source -= term;
     A.column[A.row_start[r]] = r;
     A.value[A.row_start[r]] = diagonal * row_volume;
     ppe_rhs_[r] = -source * row_volume;

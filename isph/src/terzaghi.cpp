@@ -112,8 +112,9 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
   std::vector<Vec3> sum_sorted(n);
   std::vector<double> gross_sorted(n, 0.0);
   // Each pair (a, b) once: grad W(x_b - x_a) V_b onto a when b is stable, and its opposite
-  // V_a onto b when a is (Eq. 63).
-  const auto pairs = [&](std::size_t a, std::size_t b0, std::size_t b1, Vec3 &sum_a, double &gross_a) {
+  // V_a onto b when a is (Eq. 63). Every sum takes its terms in the order of a cell-by-cell
+  // pass over the pairs, so the normals are the same to the last bit whatever the grouping.
+  const auto pairs = [&](std::size_t a, std::size_t b0, std::size_t b1) {
     const Vec3 xa = x[a];
     const double va = v[a] * stable[a];
     for (std::size_t b = b0; b < b1; ++b) {
@@ -125,8 +126,8 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
       const Vec3 g = r_ab * factor;
       const double g_len = std::abs(factor) * r;
       const double vb = v[b] * stable[b];
-      sum_a += g * vb;
-      gross_a += g_len * vb;
+      sum_sorted[a] += g * vb;
+      gross_sorted[a] += g_len * vb;
       sum_sorted[b] -= g * va;
       gross_sorted[b] += g_len * va;
     }
@@ -137,20 +138,16 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
         const std::size_t c = static_cast<std::size_t>((cz * cells[1] + cy) * cells[0] + cx);
         const long x0 = std::max(cx - reach, 0L), x1 = std::min(cx + reach, cells[0] - 1);
         for (std::size_t a = start[c]; a < start[c + 1]; ++a) {
-          Vec3 sum_a;
-          double gross_a = 0.0;
           // The rest of this cell and the cells after it along x.
-          pairs(a, a + 1, start[c + static_cast<std::size_t>(x1 - cx) + 1], sum_a, gross_a);
+          pairs(a, a + 1, start[c + static_cast<std::size_t>(x1 - cx) + 1]);
           // The rows "after" this one within the reach.
           for (long dz = 0; dz <= reach; ++dz)
             for (long dy = dz == 0 ? 1 : -reach; dy <= reach; ++dy) {
               const long ny = cy + dy, nz = cz + dz;
               if (ny < 0 || ny >= cells[1] || nz >= cells[2]) continue;
               const std::size_t row = static_cast<std::size_t>((nz * cells[1] + ny) * cells[0]);
-              pairs(a, start[row + x0], start[row + x1 + 1], sum_a, gross_a);
+              pairs(a, start[row + x0], start[row + x1 + 1]);
             }
-          sum_sorted[a] += sum_a;
-          gross_sorted[a] += gross_a;
         }
       }
   std::vector<Vec3> sum(n);
