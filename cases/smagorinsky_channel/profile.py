@@ -10,7 +10,7 @@ upper half, s = -du/dy >= 0 solves l^2 s^2 + nu s - g y' = 0 (y' = y - H/2), so
 and u(y') = integral of s from y' to H/2 (symmetric below). With l = 0 it is Poiseuille,
 u = g (H^2/4 - y'^2) / (2 nu).
 
-    python3 profile.py OUT_DIR [--Cs 1] [--png profile.png]   (the deck's defaults otherwise)
+    python3 profile.py OUT_DIR [--Cs 1] [--t-from 0.8] [--png profile.png]   (the deck's defaults otherwise)
 """
 import argparse
 import pathlib
@@ -44,11 +44,34 @@ def simulated_profile(out_dir):
     return d["position"][fluid, 1], d["velocity"][fluid, 0], time
 
 
-def profile_error(out_dir, H, nu, g, l):
-    """max |u - u_exact| / max u_exact over the fluid particles, and the time of the step."""
-    y, u, time = simulated_profile(out_dir)
-    exact = analytic_profile(y, H, nu, g, l)
-    return float(np.max(np.abs(u - exact)) / analytic_profile(0.5 * H, H, nu, g, l)), time
+def profile_error(out_dir, H, nu, g, l, layers, t_from=None):
+    """The simulated profile against the closed form, over the output steps from t_from on (the
+    last one when None): (bias, scatter, time of the last step), both as fractions of the exact
+    centre speed. bias = max over layers of width H/layers of the mean of u - u_exact(y) over the
+    particles in the layer and the steps; scatter = the rms of u - u_exact about those means.
+    The bias is the discrete solution's profile error. A particle's own velocity carries the
+    noise of the disordered lattice on top of it, which differs from run to run with the
+    round-off: the max over single particles moved by 2 x with a summation order in the PPE
+    product (0.67 % / 1.40 % at H/r0 = 40), the layer means by 0.1 %."""
+    steps = list_steps(out_dir)
+    if t_from is not None:
+        steps = [s for s in steps if s[1] >= t_from - 1e-9] or steps[-1:]
+    else:
+        steps = steps[-1:]
+    centre = analytic_profile(0.5 * H, H, nu, g, l)
+    total, count, errors = np.zeros(layers), np.zeros(layers), []
+    for _, time, path in steps:
+        d = read_step(path)
+        fluid = d["kind"] == 0
+        y, u = d["position"][fluid, 1], d["velocity"][fluid, 0]
+        e = (u - analytic_profile(y, H, nu, g, l)) / centre
+        k = np.clip(np.floor(y / H * layers).astype(int), 0, layers - 1)
+        np.add.at(total, k, e)
+        np.add.at(count, k, 1.0)
+        errors.append((k, e))
+    mean = np.where(count > 0, total / np.maximum(count, 1.0), 0.0)
+    scatter = np.sqrt(np.mean(np.concatenate([(e - mean[k]) ** 2 for k, e in errors])))
+    return float(np.max(np.abs(mean[count > 0]))), float(scatter), steps[-1][1]
 
 
 def main():
@@ -59,12 +82,15 @@ def main():
     ap.add_argument("--res", type=float, default=20.0)
     ap.add_argument("--nu", type=float, default=1.0)
     ap.add_argument("--gx", type=float, default=800.0)
+    ap.add_argument("--t-from", type=float, default=None,
+                    help="average the output steps from this time on (default: the last step)")
     ap.add_argument("--png", default=None)
     a = ap.parse_args()
     r0 = a.H / a.res
     for out, cs in zip(a.out, a.Cs):
-        err, time = profile_error(out, a.H, a.nu, a.gx, cs * r0)
-        print(f"{out}: Cs {cs}, t = {time:.3f}: max |u - u_exact| = {100 * err:.2f} % of the centre speed")
+        bias, scatter, time = profile_error(out, a.H, a.nu, a.gx, cs * r0, round(a.res), a.t_from)
+        print(f"{out}: Cs {cs}, t = {time:.3f}: profile error (layer means) {100 * bias:.2f} %, "
+              f"particle scatter {100 * scatter:.2f} % of the centre speed")
     if a.png:
         import matplotlib
         matplotlib.use("Agg")

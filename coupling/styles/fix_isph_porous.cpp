@@ -44,6 +44,8 @@ const std::vector<FixIsphPorous::KeywordDoc> &FixIsphPorous::keyword_table() {
        "drag exchange: pairwise kernel weights (momentum-conserving) or the paper's Eq. (43)-(45)"},
       {"porosity_min", "value", "0 (none)",
        "floor of the porosity at water particles and grains (the paper uses 0.493)"},
+      {"solid_scale", "value", "1",
+       "factor c on the grains' solid fraction, eps = 1 - c sum V_s W (Eq. 32); (0, 1]"},
   };
   return table;
 }
@@ -74,6 +76,13 @@ FixIsphPorous::FixIsphPorous(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
       if (end == text.c_str() || *end != '\0' || !(floor >= 0.0 && floor < 1.0))
         fail("keyword 'porosity_min' expects a number in [0, 1), got '" + text + "'");
       options_.porosity_floor = floor;
+    } else if (key == "solid_scale") {
+      const std::string text = value();
+      char *end = nullptr;
+      const double scale = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != '\0' || !(scale > 0.0 && scale <= 1.0))
+        fail("keyword 'solid_scale' expects a number in (0, 1], got '" + text + "'");
+      options_.solid_scale = scale;
     } else {
       std::string known;
       for (const auto &doc : keyword_table()) known += std::string(" ") + doc.name;
@@ -266,6 +275,7 @@ std::string FixIsphPorous::effect() const {
                      " (porosity Eq. (32)-(34), (45); drag Eq. (9)-(12), (43)-(44); buoyancy Eq. (38); exchange " +
                      (options_.exchange == isph::GrainExchange::pairwise ? "pairwise" : "paper") + ")";
   if (options_.porosity_floor > 0.0) line += ", porosity floor " + std::to_string(options_.porosity_floor);
+  if (options_.solid_scale != 1.0) line += ", solid scale " + std::to_string(options_.solid_scale);
   if (fluid_) { // the resistance's coefficients are the fluid's (Eq. (7)-(8) in Eq. (9))
     const auto &s = fluid_->solver().settings();
     char coefficients[64];

@@ -51,7 +51,7 @@ enum Global {
   g_count = g_margin
 };
 
-// Per-atom columns f_ID[1..11].
+// Per-atom columns f_ID[1..12].
 enum Column {
   c_gradient = 0, // i_s (3), Eq. (58)
   c_normal = 3,   // n_s (3) used in Eq. (61)
@@ -60,6 +60,7 @@ enum Column {
   c_piping,       // 1 when Eq. (61) holds after the last fluid step
   c_density,      // rho_s
   c_has_piped,    // 1 once the sphere has piped
+  c_packing,      // eps_s of Eq. (64): the grains' porosity without isph/porous's floor
 };
 
 double sphere_volume(double r) { return 4.0 / 3.0 * pi * r * r * r; }
@@ -80,7 +81,7 @@ const std::vector<FixTerzaghiDensity::KeywordDoc> &FixTerzaghiDensity::keyword_t
       {"rho_min", "value", "1.1 rho_f",
        "density of a piped sphere at eps_s >= eps_susp, Eq. (64) (density; paper: 1.1 g/cm3)"},
       {"eps_ave", "value", "0.493",
-       "porosity below which a piped sphere keeps rho_s0, Eq. (64); 0 < eps_ave < eps_susp"},
+       "porosity below which a piped sphere keeps rho_s0, Eq. (64) (the bed's mean); 0 < eps_ave < eps_susp"},
       {"eps_susp", "value", "0.80",
        "porosity above which a piped sphere has rho_min, Eq. (64); eps_ave < eps_susp <= 1"},
       {"porous", "fix-ID", "the only isph/porous", "the fix isph/porous whose spheres may pipe"},
@@ -479,6 +480,7 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
     if (!all.in_subgroup[k]) continue;
     Sphere &sp = spheres_[all.tag[k]];
     const double eps = c.porosity[k];
+    sp.packing = c.packing_porosity[k];
     sp.gradient = c.hydraulic_gradient[k]; // Eq. (58)
     const isph::SurfaceNormal &sn = normals[k];
     sp.normal = sn.defined ? sn.normal : up; // Eq. (62); inside the bed Eq. (60)
@@ -502,8 +504,15 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
       }
     }
     if (sp.state.has_piped) {
+      // Eq. (64) reads the packing's own porosity, the kernel average of 1 - sum V_s W without
+      // isph/porous's floor: the law says how far the sphere's packing has loosened beyond the
+      // bed's mean eps_ave. The floored eps_s is the fluid's permeability (the paper floors it
+      // because packed spheres give a lower porosity than the rubble); with a floor above
+      // eps_ave (the breakwater's dense mound, 0.39, floored at 0.493) every piped sphere would
+      // read eps_ave or more whatever its packing, and with the floor at eps_ave none under
+      // the caisson could ever lose mass.
       const isph::PipingDensityLaw law{sp.rho0, rho_min_, eps_ave_, eps_susp_};
-      const double rho = std::min(sp.state.density, isph::piped_density(law, eps)); // Eq. (64)
+      const double rho = std::min(sp.state.density, isph::piped_density(law, sp.packing));
       mass_lost_ += volume[k] * (sp.state.density - rho);
       sp.state.density = rho;
       ++ever;
@@ -574,6 +583,7 @@ void FixTerzaghiDensity::refresh_atom_array() {
     row[c_piping] = sp.state.piping ? 1.0 : 0.0;
     row[c_density] = sp.state.density;
     row[c_has_piped] = sp.state.has_piped ? 1.0 : 0.0;
+    row[c_packing] = sp.packing;
   }
 }
 

@@ -63,6 +63,7 @@ private:
     isph::Vec3 normal;      // n_s used in Eq. (61): Eq. (62), or up where it is undefined
     double outflow = 0.0;   // -i_s . n_s, the left side of Eq. (61)
     double critical = 0.0;  // i_c, Eq. (59)
+    double packing = 1.0;   // eps_s read by Eq. (64): the porosity without the floor
   };
 
   void resolve_porous();
@@ -99,7 +100,7 @@ private:
   double first_time_ = -1.0;
   isph::Vec3 first_position_;
 
-  int columns_ = 11;
+  int columns_ = 12;
   int nmax_ = 0;
 };
 

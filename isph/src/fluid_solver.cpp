@@ -36,6 +36,15 @@
 
 namespace isph {
 
+// The small-cluster rule of detect_free_surface(): a pair of interior particles ties their
+// clusters only if it is closer than this many h. The cubic spline's gradient at q = 1.9 is 1 %
+// of a nearest neighbour's (0.75 (2 - q)^2 against 0.75 at q = 1), so the PPE coupling of such a
+// pair, ~grad W / r, is below 0.5 %: a group held to the rest by such links alone is nearly a
+// floating group, and its pressure, its sources over the weak coupling, grows with 1 / coupling
+// (three particles tied by one q = 1.97 link got -1.3e7 Pa in the violent impact, and how far
+// CG resolved that near-null mode at tolerance 1e-8 depended on the summation order).
+constexpr double cluster_link_q = 1.9;
+
 namespace {
 
 // Disjoint sets over particle indices (union by smaller root, path halving): the connected
@@ -293,6 +302,8 @@ void FluidSolver::set_grains(SolidPhase grains, const GrainOptions &options) {
       throw std::invalid_argument("isph: grains: every grain needs a volume and a diameter > 0");
   if (!(options.porosity_floor >= 0.0 && options.porosity_floor < 1.0))
     throw std::invalid_argument("isph: grains: porosity floor must be in [0, 1)");
+  if (!(options.solid_scale > 0.0 && options.solid_scale <= 1.0))
+    throw std::invalid_argument("isph: grains: solid scale must be in (0, 1]");
   grains_ = std::move(grains);
   grain_options_ = options;
   solids_.position.resize(zone_points_);
@@ -428,17 +439,21 @@ void FluidSolver::compute_porosity() {
   if (grains) {
     solid_weight_.assign(n, 0.0);
     solid_velocity_.assign(n, Vec3());
+    packing_porosity_.assign(n, 1.0);
   }
   const double floor = std::max(s.porosity_min, grains ? grain_options_.porosity_floor : 0.0);
+  const double scale = grains ? grain_options_.solid_scale : 1.0;
   const Neighbourhood nb = neighbourhood();
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     double solid = 0.0, diameter = 0.0;
     Vec3 velocity;
+    double packed = 0.0; // the solid fraction of Eq. (32), the grains' share scaled by c
     solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
       const double w = solids_.volume[k] * own_W(i, norm(r));
       solid += w;
+      packed += k < zone_points_ ? w : scale * w;
       diameter += w * solids_.diameter[k];
       velocity += solids_.velocity[k] * w;
     });
@@ -449,11 +464,12 @@ void FluidSolver::compute_porosity() {
       wall += particles_.mass[j] / s.density * nb.W(i, j, norm(nb.r_ij(i, j)));
     }
     const double open = std::max(1.0 - wall, 1e-6);
-    particles_.porosity[i] = std::clamp(1.0 - solid / open, floor, 1.0);
+    particles_.porosity[i] = std::clamp(1.0 - packed / open, floor, 1.0);
     particles_.grain_diameter[i] = solid > 0.0 ? diameter / solid : 0.0;
     if (grains) {
       solid_weight_[i] = solid;
       solid_velocity_[i] = solid > 0.0 ? velocity / solid : Vec3();
+      packing_porosity_[i] = std::clamp(1.0 - packed / open, 0.0, 1.0);
     }
   }
   if (decomposition_) decomposition_->update_ghosts(particles_.porosity, particles_.grain_diameter);
@@ -850,6 +866,7 @@ void FluidSolver::detect_free_surface() {
   // other and to p = 0 neighbours only: their pressure is then their source alone, tens of
   // rho g H for one step, and they are thrown off (the Lobovsky impact: a particle skating up
   // the wall shot across the tank at 8 m/s; the Liu dam break). Such clusters are surface too.
+  // Only pairs closer than cluster_link_q h tie a cluster (see its definition).
   const std::size_t smallest = std::max<std::size_t>(3, static_cast<std::size_t>(lattice_neighbours_ / 2));
   auto &surface = particles_.free_surface;
   if (decomposition_) decomposition_->update_ghosts(surface);
@@ -863,7 +880,7 @@ void FluidSolver::detect_free_surface() {
     if (!interior(i)) continue;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
-      if (interior(j) && (!variable || norm(nb.r_ij(i, j)) < 2.0 * nb.h(i, j))) clusters.join(i, j);
+      if (interior(j) && norm(nb.r_ij(i, j)) < cluster_link_q * nb.h(i, j)) clusters.join(i, j);
     }
   }
   std::vector<std::uint32_t> members(n, 0);
@@ -882,11 +899,9 @@ void FluidSolver::mark_small_clusters_across_ranks(std::size_t smallest) {
   std::vector<std::int64_t> key(n, -1);
   for (std::size_t i = 0; i < n; ++i)
     if (particles_.kind[i] == Kind::fluid && !surface[i]) key[i] = particles_.id[i];
-  // Lists within r_e (fixed smoothing, or no h_i above h): every pair of them is within its own
-  // support, and connected_components joins them all.
-  const std::vector<std::int64_t> cluster =
-      d.cutoff() > settings_.support() ? clusters_within_support(key)
-                                       : d.connected_components(key, std::vector<std::uint8_t>(n, 0), neighbours_).label;
+  // Only the pairs within cluster_link_q h_ij tie clusters, as in the serial test (not every
+  // pair of the lists, which connected_components would join).
+  const std::vector<std::int64_t> cluster = clusters_linked(key);
   std::vector<std::int64_t> labels;
   for (std::size_t i = 0; i < owned_count; ++i)
     if (key[i] >= 0) labels.push_back(cluster[i]);
@@ -903,13 +918,14 @@ void FluidSolver::mark_small_clusters_across_ranks(std::size_t smallest) {
   d.update_ghosts(surface);
 }
 
-// The small clusters with variable smoothing: the lists reach 2 max h_i, and the serial test joins
-// only the pairs within their own support 2 h_ij (a pair beyond it joined clusters that the
-// serial run keeps apart, 0.55 s into cases/dambreak_porous at r0 = 1 cm). Each particle's label:
+// The small clusters over the ranks: the serial test joins only the pairs within cluster_link_q
+// h_ij (with variable smoothing the lists reach 2 max h_i, and a pair beyond its own support
+// joined clusters that the serial run keeps apart, 0.55 s into cases/dambreak_porous at r0 = 1 cm;
+// with fixed smoothing too since the links are cut at 1.9 h). Each particle's label:
 // the smallest id of its cluster over all ranks (-1 where key is). The clusters this rank sees
 // (union-find over the owned particles' pairs, a particle held twice one node), then their
 // smallest labels handed between owners and ghosts until no owned label changes.
-std::vector<std::int64_t> FluidSolver::clusters_within_support(const std::vector<std::int64_t> &key) const {
+std::vector<std::int64_t> FluidSolver::clusters_linked(const std::vector<std::int64_t> &key) const {
   const Decomposition &d = *decomposition_;
   const Neighbourhood nb = neighbourhood();
   const std::size_t n = key.size(), owned_count = owned();
@@ -921,7 +937,7 @@ std::vector<std::int64_t> FluidSolver::clusters_within_support(const std::vector
     if (i >= owned_count) continue;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
-      if (key[j] >= 0 && norm(nb.r_ij(i, j)) < 2.0 * nb.h(i, j)) local.join(i, j);
+      if (key[j] >= 0 && norm(nb.r_ij(i, j)) < cluster_link_q * nb.h(i, j)) local.join(i, j);
     }
   }
   std::sort(member.begin(), member.end(), [&key](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
@@ -1551,13 +1567,14 @@ void FluidSolver::couple_grains() {
   const std::size_t G = grains_.size();
   auto &c = grain_coupling_;
   c.porosity.assign(G, 1.0);
+  c.packing_porosity.assign(G, 1.0);
   c.drag.assign(G, Vec3());
   c.buoyancy.assign(G, Vec3());
   c.fluid_velocity.assign(G, Vec3());
   c.hydraulic_gradient.assign(G, Vec3());
   c.piezo_head.assign(G, 0.0);
   c.total_drag = c.total_buoyancy = c.reaction = Vec3();
-  std::vector<double> water(G, 0.0), wall(G, 0.0), eps(G, 0.0), head(G, 0.0);
+  std::vector<double> water(G, 0.0), wall(G, 0.0), eps(G, 0.0), packing(G, 0.0), head(G, 0.0);
   std::vector<Vec3> velocity(G), grad_p(G), head_gradient(G);
   const bool pairwise = grain_options_.exchange == GrainExchange::pairwise;
   const bool heads = hydraulic_gradient_.size() == particles_.size();
@@ -1584,6 +1601,7 @@ void FluidSolver::couple_grains() {
         const double w = volume * W;
         water[g] += w;
         eps[g] += w * eps_i;
+        packing[g] += w * packing_porosity_[i];
         velocity[g] += particles_.velocity[i] * (w / eps_i);
         grad_p[g] += pressure_gradient_[i] * w;
         if (heads) {
@@ -1600,7 +1618,7 @@ void FluidSolver::couple_grains() {
     }
   }
   if (decomposition_) { // every rank's water's share, summed
-    for (auto *f : {&water, &wall, &eps, &head}) decomposition_->sum(*f);
+    for (auto *f : {&water, &wall, &eps, &packing, &head}) decomposition_->sum(*f);
     std::vector<Vec3> reaction{c.reaction};
     for (auto *f : {&velocity, &grad_p, &head_gradient, &c.drag, &reaction}) decomposition_->sum(*f);
     c.reaction = reaction[0];
@@ -1610,6 +1628,7 @@ void FluidSolver::couple_grains() {
     if (!(water[g] > 0.0)) continue;
     const double inv = 1.0 / water[g];
     c.porosity[g] = std::max(floor, eps[g] * inv);
+    c.packing_porosity[g] = packing[g] * inv;
     c.fluid_velocity[g] = velocity[g] * inv;
     c.hydraulic_gradient[g] = head_gradient[g] * inv;
     c.piezo_head[g] = head[g] * inv;

@@ -116,19 +116,8 @@ private:
 #endif
     if (threads == 1) {
       for (int i = 0; i < n; ++i) y[i] = diagonal_[i] * x[i];
-      for (int i = 0; i < n; ++i) {
-        // One running sum, not detail::row_dot_scatter's four: those were 12 % faster on the
-        // 64k dam break's solve, but the round-off they change shot a particle out of the
-        // violent-impact hard case (tests/stability, README "Open": its stability is marginal).
-        const double xi = x[i];
-        double sum = 0.0;
-        for (int k = start_[i]; k < start_[i + 1]; ++k) {
-          const int j = column_[k];
-          sum += value_[k] * x[j];
-          y[j] += value_[k] * xi;
-        }
-        y[i] += sum;
-      }
+      for (int i = 0; i < n; ++i) // four partial sums per row (sparse_rows.h)
+        y[i] += detail::row_dot_scatter(column_.data(), value_.data(), start_[i], start_[i + 1], x.data(), x[i], y.data());
       return;
     }
     scatter_.assign(static_cast<std::size_t>(threads) * n, 0.0);
@@ -142,13 +131,8 @@ private:
 #pragma omp for schedule(static)
       for (int i = 0; i < n; ++i) {
         const double xi = x[i];
-        double sum = diagonal_[i] * xi;
-        for (int k = start_[i]; k < start_[i + 1]; ++k) {
-          const int j = column_[k];
-          sum += value_[k] * x[j];
-          mine[j] += value_[k] * xi;
-        }
-        mine[i] += sum;
+        mine[i] += diagonal_[i] * xi +
+                   detail::row_dot_scatter(column_.data(), value_.data(), start_[i], start_[i + 1], x.data(), xi, mine);
       }
 #pragma omp for schedule(static)
       for (int i = 0; i < n; ++i) {

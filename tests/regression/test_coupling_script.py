@@ -32,9 +32,10 @@ def run_scene(isphdem, tmp_path, coupling, fluid=FLUID, communicate=CUTOFF, np=1
 
 @pytest.mark.parametrize("coupling, fluid, np, message", [
     ("fix c all isph/porous", "", 1, "fix isph/porous: needs a fix isph/fluid defined before the run"),
-    ("fix c all isph/porous colour blue", FLUID, 1, "unknown keyword 'colour' (known: fluid exchange porosity_min)"),
+    ("fix c all isph/porous colour blue", FLUID, 1, "unknown keyword 'colour' (known: fluid exchange porosity_min solid_scale)"),
     ("fix c all isph/porous exchange fast", FLUID, 1, "keyword 'exchange' expects pairwise|paper, got 'fast'"),
     ("fix c all isph/porous porosity_min 1.5", FLUID, 1, "keyword 'porosity_min' expects a number in [0, 1)"),
+    ("fix c all isph/porous solid_scale 0", FLUID, 1, "keyword 'solid_scale' expects a number in (0, 1], got '0'"),
     ("fix c all isph/porous fluid other", FLUID, 1, "no fix isph/fluid with ID 'other'"),
     ("fix c all isph/wall", "", 1, "fix isph/wall: needs a fix isph/fluid defined before the run"),
     ("fix c all isph/wall size 2", FLUID, 1, "fix isph/wall: unknown keyword 'size'"),

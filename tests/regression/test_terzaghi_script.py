@@ -110,6 +110,28 @@ def test_piped_sphere_loses_density_and_mass_together(isphdem, tmp_path):
     assert "fix terzaghi/density: first piping at time 0.001 (step 1): 2 sphere(s)" in log
 
 
+def test_density_law_reads_the_packing_not_the_floored_porosity(isphdem, tmp_path):
+    # The lone spheres' packing porosity (~0.97) lies inside Eq. (64)'s band when it spans
+    # 0.5-1.0; isph/porous floors the fluid's porosity at 0.999 above it. The density must follow
+    # the packing (per-atom f_pipe[12]), as the law says how far the packing has loosened.
+    scene = SCENE.replace("compute rad", "compute pk all reduce sum f_pipe[12]\ncompute rad").replace(
+        "thermo_style custom step v_m c_rho", "thermo_style custom step v_m c_rho c_pk")
+    script = tmp_path / "in.test"
+    script.write_text(scene.format(contact=GRANULAR_CONTACT, fluid=FLUID,
+                                   porous=POROUS + " porosity_min 0.999", extra="",
+                                   coupling="fix pipe all terzaghi/density rho_min 1.1 eps_ave 0.5 eps_susp 1.0"))
+    proc = run_script(isphdem, script, tmp_path, check=False)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    t = read_thermo(tmp_path / "log.run")
+    packing, rho = t["pk"][1], t["rho"][1]  # step 1: both spheres piped at the first fluid step
+    assert t["pipe[7]"][1] == 2
+    assert 2 * 0.9 < packing < 2 * 0.999  # each below the floor, inside the band
+    slope = (1.1 - 2.63) / (1.0 - 0.5)  # Eq. (64), linear in eps_s: the sum follows the sum
+    # rel 1e-12: both sides are the same arithmetic on values thermo prints to 15 digits
+    assert rho == pytest.approx(2 * 2.63 + slope * (packing - 2 * 0.5), rel=1e-12)
+    assert rho > 2 * 2.63 + slope * (0.999 - 0.5) * 2 + 0.01  # not the floored reading
+
+
 def test_quicksand_same_on_one_and_two_ranks(isphdem, tmp_path):
     case = ROOT / "cases" / "quicksand" / "in.quicksand"
     logs, tables = {}, {}

@@ -14,6 +14,10 @@ import profile as channel  # noqa: E402
 CASE = ROOT / "cases" / "smagorinsky_channel" / "in.smagorinsky_channel"
 H, NU, GX = 1.0, 1.0, 800.0   # the deck's defaults (cgs)
 DT = {20: 1e-4, 40: 5e-5}     # viscous limit 0.125 h^2 / (nu + nu_T) at each resolution
+# The profile is averaged over the outputs of the last 0.2 s, every 0.01 s: from 0.8 s the
+# slowest start-up mode, exp(-pi^2 nu t / H^2), is below 4e-4 of the steady speed.
+T_FROM, T_OUT = 0.8, 0.01
+SCATTER = 0.03  # rms particle noise about the profile: measured 0.3-1.3 % (README)
 _runs = {}
 
 
@@ -23,12 +27,15 @@ def channel_error(isphdem_module, tmp_path_factory):
         if (res, cs) not in _runs:
             cwd = tmp_path_factory.mktemp(f"channel_{res}_{cs}")
             run_script(isphdem_module, CASE, cwd,
-                       variables={"res": res, "Cs": cs, "dt": DT[res], "out": "out"})
-            err, time = channel.profile_error(cwd / "out", H, NU, GX, cs * H / res)
+                       variables={"res": res, "Cs": cs, "dt": DT[res], "out": "out",
+                                  "output_every": round(T_OUT / DT[res])})
+            err, scatter, time = channel.profile_error(cwd / "out", H, NU, GX, cs * H / res, res, T_FROM)
             log = (cwd / "log.run").read_text()
             _runs[(res, cs)] = (err, time, log)
-            print(f"channel H/r0 = {res}, Cs {cs}: max |u - u_exact| = {100 * err:.2f} % of the "
-                  f"centre speed at t = {time:.2f} s")
+            print(f"channel H/r0 = {res}, Cs {cs}: profile error {100 * err:.2f} % of the centre "
+                  f"speed (layer means, {T_FROM}-{time:.2f} s), particle scatter {100 * scatter:.2f} %")
+            # The particles scatter about the profile by the lattice's noise, not by more.
+            assert scatter < SCATTER
         return _runs[(res, cs)]
     return get
 

@@ -52,11 +52,18 @@ enum class GrainExchange {
 struct GrainOptions {
   GrainExchange exchange = GrainExchange::pairwise;
   double porosity_floor = 0.0; // lower bound of eps at water particles and at grains (paper: 0.493)
+  // Factor c on the grains' solid fraction in Eq. (32), eps = 1 - c sum_k V_sk W: below 1 where
+  // the packed spheres lie denser than the rubble they stand for, so that their mean porosity is
+  // the rubble's and a loosening of the packing is still felt (a floor above the packing's mean
+  // hides it). The fixed zones' solids keep c = 1.
+  double solid_scale = 1.0;
 };
 
 // What the water does to each grain in the last step (index = grain index of set_grains).
 struct GrainCoupling {
   std::vector<double> porosity;        // eps_s, Eq. (45) (1 where no water reaches the grain)
+  std::vector<double> packing_porosity; // eps_s of Eq. (45) before the floor of GrainOptions
+                                        // (the paper's Fig. 10 against Fig. 11)
   std::vector<Vec3> drag;              // f_d, Eq. (43)-(44) or its pairwise form
   std::vector<Vec3> buoyancy;          // -grad p V_s, Eq. (38)
   std::vector<Vec3> fluid_velocity;    // intrinsic water velocity at the grain (kernel average)
@@ -268,7 +275,7 @@ private:
   void compute_density();
   void detect_free_surface();
   void mark_small_clusters_across_ranks(std::size_t smallest);
-  std::vector<std::int64_t> clusters_within_support(const std::vector<std::int64_t> &key) const;
+  std::vector<std::int64_t> clusters_linked(const std::vector<std::int64_t> &key) const;
   void predict(double dt);
   template <class WallValue> void compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall_value);
   void extrapolate_wall_velocity(const Neighbourhood &nb);
@@ -342,6 +349,7 @@ private:
   std::vector<double> resistance_;      // K_i of Eq. (9) used in the last step (grain scenes)
   std::vector<double> solid_weight_;    // sum_k V_sk W_ik over all solids
   std::vector<Vec3> solid_velocity_;    // v_s seen by water particle i: V_s W-weighted mean
+  std::vector<double> packing_porosity_; // Eq. (32) with solid_scale, before any floor
   std::vector<Vec3> pressure_gradient_; // <grad p>_i of the corrector (grain scenes)
   static constexpr std::size_t no_particle = static_cast<std::size_t>(-1);
   struct WallBlock {

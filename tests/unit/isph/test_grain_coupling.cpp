@@ -12,6 +12,20 @@ namespace {
 
 constexpr double pi = 3.14159265358979323846;
 
+// Water at rest filling a fully periodic 4 cm box, r0 = 0.5 cm, no gravity.
+isph::FluidSettings periodic_box() {
+  isph::FluidSettings s;
+  s.dimension = 3;
+  s.spacing = 0.5;
+  s.density = 1.0;
+  s.viscosity = 0.01;
+  s.gravity = isph::Vec3(0, 0, 0);
+  s.box.lo = isph::Vec3(0, 0, 0);
+  s.box.hi = isph::Vec3(4, 4, 4);
+  s.box.periodic = {true, true, true};
+  return s;
+}
+
 TEST(GrainResistance, ErgunBranchIsEquation9) {
   const double alpha = 150, beta = 0.5, nu = 0.01, eps = 0.45, d = 0.5, speed = 3.0;
   const double a = isph::linear_resistance(alpha, nu, eps, d);
@@ -39,15 +53,7 @@ TEST(GrainResistance, WenYuBranchIsEquation10And11) {
 // Water in a closed, fully periodic box (a floating PPE group) with grains moving through it:
 // every fluid step, the drag on the grains and the resistance the water felt cancel to round-off.
 TEST(GrainCoupling, PairwiseExchangeConservesMomentum) {
-  isph::FluidSettings s;
-  s.dimension = 3;
-  s.spacing = 0.5;
-  s.density = 1.0;
-  s.viscosity = 0.01;
-  s.gravity = isph::Vec3(0, 0, 0);
-  s.box.lo = isph::Vec3(0, 0, 0);
-  s.box.hi = isph::Vec3(4, 4, 4);
-  s.box.periodic = {true, true, true};
+  const isph::FluidSettings s = periodic_box();
   isph::FluidSolver solver(s);
   solver.fill([](const isph::Vec3 &) { return true; });
   std::mt19937 random(7);
@@ -82,6 +88,46 @@ TEST(GrainCoupling, PairwiseExchangeConservesMomentum) {
       for (auto &g : grains.position) g = s.box.wrap(g);
     }
   }
+}
+
+// The porosity of Eq. (32) with grains: solid_scale c multiplies the grains' solid fraction
+// (1 - eps_i scales by c at every water particle), and the coupling's packing porosity is the
+// grains' eps_s before the floor (equal to eps_s without a floor, below it where the floor lifts).
+TEST(GrainCoupling, SolidScaleAndPackingPorosity) {
+  const isph::FluidSettings s = periodic_box();
+  isph::SolidPhase grains;
+  for (int i = 0; i < 4; ++i) // a block of grains 0.5 cm apart: porosity ~0.48 inside
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 4; ++k)
+        grains.add(isph::Vec3(1.25 + 0.5 * i, 1.25 + 0.5 * j, 1.25 + 0.5 * k), pi / 6 * 0.125, 0.5);
+  const auto run = [&](double scale, double floor) {
+    isph::FluidSolver solver(s);
+    solver.fill([](const isph::Vec3 &) { return true; });
+    isph::GrainOptions options;
+    options.solid_scale = scale;
+    options.porosity_floor = floor;
+    solver.set_grains(grains, options);
+    solver.step(1e-4);
+    return std::make_pair(solver.particles().porosity, solver.grain_coupling());
+  };
+  const auto [full, full_coupling] = run(1.0, 0.0);
+  const auto [half, half_coupling] = run(0.5, 0.0);
+  ASSERT_EQ(full.size(), half.size());
+  double lowest = 1.0;
+  for (std::size_t i = 0; i < full.size(); ++i) {
+    lowest = std::min(lowest, full[i]);
+    EXPECT_NEAR(1.0 - half[i], 0.5 * (1.0 - full[i]), 1e-14) << i; // round-off of one product
+  }
+  EXPECT_LT(lowest, 0.6); // the block's interior is reached
+  for (std::size_t g = 0; g < grains.size(); ++g) // no floor: the two readings are one
+    EXPECT_EQ(full_coupling.packing_porosity[g], full_coupling.porosity[g]) << g;
+  const auto [floored, floored_coupling] = run(1.0, 0.7);
+  int below = 0;
+  for (std::size_t g = 0; g < grains.size(); ++g) {
+    EXPECT_GE(floored_coupling.porosity[g], 0.7) << g;
+    below += floored_coupling.packing_porosity[g] < 0.7;
+  }
+  EXPECT_GT(below, 0); // the packing's own porosity lies under the floor inside the block
 }
 
 } // namespace
