@@ -44,6 +44,10 @@ namespace isph {
 // (three particles tied by one q = 1.97 link got -1.3e7 Pa in the violent impact, and how far
 // CG resolved that near-null mode at tolerance 1e-8 depended on the summation order).
 constexpr double cluster_link_q = 1.9;
+inline bool cluster_linked(const Neighbourhood &nb, std::size_t i, std::size_t j) {
+  const double reach = cluster_link_q * nb.h(i, j);
+  return norm2(nb.r_ij(i, j)) < reach * reach;
+}
 
 namespace {
 
@@ -880,7 +884,7 @@ void FluidSolver::detect_free_surface() {
     if (!interior(i)) continue;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
-      if (interior(j) && norm(nb.r_ij(i, j)) < cluster_link_q * nb.h(i, j)) clusters.join(i, j);
+      if (interior(j) && cluster_linked(nb, i, j)) clusters.join(i, j);
     }
   }
   std::vector<std::uint32_t> members(n, 0);
@@ -937,7 +941,7 @@ std::vector<std::int64_t> FluidSolver::clusters_linked(const std::vector<std::in
     if (i >= owned_count) continue;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
-      if (key[j] >= 0 && norm(nb.r_ij(i, j)) < cluster_link_q * nb.h(i, j)) local.join(i, j);
+      if (key[j] >= 0 && cluster_linked(nb, i, j)) local.join(i, j);
     }
   }
   std::sort(member.begin(), member.end(), [&key](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });

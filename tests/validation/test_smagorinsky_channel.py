@@ -52,8 +52,8 @@ def test_laminar_channel_converges(channel_error):
 
 
 @pytest.mark.parametrize("res, bound", [
-    (20, 0.03),  # the laminar channel's error at this resolution (2.9 %): the walls', not the model's
-    (40, 0.01),  # the same at 40 across (0.7 %)
+    (20, 0.03),  # the laminar channel's error at this resolution (2.05 %): the walls', not the model's
+    (40, 0.01),  # the same at 40 across (0.58 %)
 ])
 def test_smagorinsky_profile(channel_error, res, bound):
     err, time, log = channel_error(res, 1.0)
