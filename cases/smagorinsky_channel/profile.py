@@ -54,10 +54,9 @@ def profile_error(out_dir, H, nu, g, l, layers, t_from=None):
     round-off: the max over single particles moved by 2 x with a summation order in the PPE
     product (0.67 % / 1.40 % at H/r0 = 40), the layer means by 0.1 %."""
     steps = list_steps(out_dir)
-    if t_from is not None:
-        steps = [s for s in steps if s[1] >= t_from - 1e-9] or steps[-1:]
-    else:
-        steps = steps[-1:]
+    steps = steps[-1:] if t_from is None else [s for s in steps if s[1] >= t_from - 1e-9]
+    if not steps:
+        raise ValueError(f"{out_dir}: no output step at or after t = {t_from}")
     centre = analytic_profile(0.5 * H, H, nu, g, l)
     total, count, errors = np.zeros(layers), np.zeros(layers), []
     for _, time, path in steps:

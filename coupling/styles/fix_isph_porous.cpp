@@ -62,6 +62,15 @@ FixIsphPorous::FixIsphPorous(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
       }
       return arg[++k];
     };
+    // The keyword's value as a number inside its range, or a clear error.
+    auto number = [&](const char *range, auto inside) {
+      const std::string text = value();
+      char *end = nullptr;
+      const double x = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != '\0' || !std::isfinite(x) || !inside(x))
+        fail("keyword '" + key + "' expects a number " + range + ", got '" + text + "'");
+      return x;
+    };
     if (key == "fluid") {
       fluid_id_ = value();
     } else if (key == "exchange") {
@@ -70,19 +79,9 @@ FixIsphPorous::FixIsphPorous(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
       else if (mode == "paper") options_.exchange = isph::GrainExchange::paper;
       else fail("keyword 'exchange' expects pairwise|paper, got '" + mode + "'");
     } else if (key == "porosity_min") {
-      const std::string text = value();
-      char *end = nullptr;
-      const double floor = std::strtod(text.c_str(), &end);
-      if (end == text.c_str() || *end != '\0' || !(floor >= 0.0 && floor < 1.0))
-        fail("keyword 'porosity_min' expects a number in [0, 1), got '" + text + "'");
-      options_.porosity_floor = floor;
+      options_.porosity_floor = number("in [0, 1)", [](double x) { return x >= 0.0 && x < 1.0; });
     } else if (key == "solid_scale") {
-      const std::string text = value();
-      char *end = nullptr;
-      const double scale = std::strtod(text.c_str(), &end);
-      if (end == text.c_str() || *end != '\0' || !(scale > 0.0 && scale <= 1.0))
-        fail("keyword 'solid_scale' expects a number in (0, 1], got '" + text + "'");
-      options_.solid_scale = scale;
+      options_.solid_scale = number("in (0, 1]", [](double x) { return x > 0.0 && x <= 1.0; });
     } else {
       std::string known;
       for (const auto &doc : keyword_table()) known += std::string(" ") + doc.name;

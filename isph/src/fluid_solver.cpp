@@ -36,6 +36,8 @@
 
 namespace isph {
 
+namespace {
+
 // The small-cluster rule of detect_free_surface(): a pair of interior particles ties their
 // clusters only if it is closer than this many h. The cubic spline's gradient at q = 1.9 is 1 %
 // of a nearest neighbour's (0.75 (2 - q)^2 against 0.75 at q = 1), so the PPE coupling of such a
@@ -44,12 +46,10 @@ namespace isph {
 // (three particles tied by one q = 1.97 link got -1.3e7 Pa in the violent impact, and how far
 // CG resolved that near-null mode at tolerance 1e-8 depended on the summation order).
 constexpr double cluster_link_q = 1.9;
-inline bool cluster_linked(const Neighbourhood &nb, std::size_t i, std::size_t j) {
+bool cluster_linked(const Neighbourhood &nb, std::size_t i, std::size_t j) {
   const double reach = cluster_link_q * nb.h(i, j);
   return norm2(nb.r_ij(i, j)) < reach * reach;
 }
-
-namespace {
 
 // Disjoint sets over particle indices (union by smaller root, path halving): the connected
 // groups of water in the serial PPE (floating groups) and in the free-surface test (small
