@@ -83,7 +83,7 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"gradient_correction", "auto|all|surface", "auto",
        "with the corrected gradient: at every particle (all), or Eq. (29) plus the corrected normal part at the free surface (surface); auto: all in 3-d, surface in 2-d"},
       {"shifting", "A", "2", "particle shifting coefficient (Skillen et al. 2013); 0: off"},
-      {"ppe_solver", "isph-cg|isph-ssor|eigen-cg|eigen-ic|hypre-amg", "isph-cg", "linear solver of the PPE"},
+      {"ppe_solver", "isph-cg|isph-ssor|eigen-cg|eigen-ic|hypre-amg", "isph-ssor", "linear solver of the PPE"},
       {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
       {"ppe_maxiter", "N", "1000", "iteration limit of the PPE solve"},
       {"ppe_check", "warn|error", "warn",

@@ -69,18 +69,24 @@ def thermo_table(log):
 def assert_thermo_agrees(one, two, relative=1e-6):
     """Every column of two thermo tables within `relative` of its scale: its largest magnitude,
     but at least 1e-3 of the largest of its fix vector (f_bed[1..3]: the horizontal parts are
-    round-off about 0); a PPE iteration count (water[5]) within one."""
+    round-off about 0). A PPE iteration count (water[5]) is not a result but the solver's path to
+    it, partition-dependent with block SSOR: test_ppe_iterations_across_ranks checks it."""
     assert len(one["Step"]) > 3 and one.keys() == two.keys() and one["Step"] == two["Step"]
     groups = {}
     for name, values in one.items():
         groups[name.split("[")[0]] = max([groups.get(name.split("[")[0], 0.0)] + [abs(v) for v in values])
     for name, values in one.items():
         if name == "water[5]":  # PPE iterations
-            assert all(abs(a - b) <= 1 for a, b in zip(values, two[name])), name
             continue
         scale = max(max(abs(v) for v in values), 1e-3 * groups[name.split("[")[0]])
         worst = max(abs(a - b) for a, b in zip(values, two[name]))
         assert worst <= relative * scale, (name, worst, scale, values, two[name])
+
+
+def iterations_within_one(serial, decomposed):
+    # isph-cg's Jacobi preconditioner is one row's diagonal: its iterates do not depend on the
+    # partition, so neither does the count, up to round-off deciding the last iteration.
+    assert all(abs(a - b) <= 1 for a, b in zip(serial, decomposed)), (serial, decomposed)
 
 
 @pytest.mark.parametrize("style", ["isph/porous", "isph/wall"])
@@ -100,8 +106,34 @@ def test_coupled_scene_same_on_one_and_two_ranks(isphdem, tmp_path, style):
     # The fluid is split over the ranks (isph/PARALLEL.md): the sums run in another order and the
     # PPE is solved on another partition, so the runs agree to the PPE tolerance (1e-8 relative
     # residual, condition number ~(H / r0)^2 ~ 100 here), not bit for bit: 1e-6 of a column's
-    # scale is that bound with a margin of 100.
+    # scale is that bound with a margin of 100. The default PPE backend, isph-ssor, is block SSOR
+    # over the ranks: its iterations depend on the partition (test_ppe_iterations_across_ranks).
     assert_thermo_agrees(tables[1], tables[2])
+
+
+def test_ppe_iterations_across_ranks(isphdem, tmp_path):
+    # The floating box of cases/archimedes, 0.05 s, on 1, 2 and 4 ranks with both CG backends.
+    # isph-cg: the same count at any N. isph-ssor is SSOR on each rank's block of rows, Jacobi
+    # between the blocks: at N = 1 it is full SSOR, and as the blocks shrink it loses the coupling
+    # across their seams, so its count grows with N, but stays at most Jacobi's (isph-cg), which
+    # has no coupling at all; a broken block or seam would break either bound. Measured: isph-cg 35 at N = 1, 2, 4; isph-ssor 14, 18-19, 19-20.
+    case = ROOT / "cases" / "archimedes" / "in.archimedes"
+    counts = {}
+    for solver in ("isph-cg", "isph-ssor"):
+        for np in (1, 2, 4):
+            cwd = tmp_path / f"{solver}_np{np}"
+            cwd.mkdir()
+            run_script(isphdem, case, cwd, np=np, variables={
+                "t_end": 0.05, "box": 1, "out": "out", "ppe_solver": solver})
+            counts[solver, np] = thermo_table(cwd / "log.run")["water[5]"][1:]  # step 0: no solve
+    print(counts)
+    assert min(counts["isph-ssor", 1]) > 0
+    for np in (2, 4):
+        iterations_within_one(counts["isph-cg", 1], counts["isph-cg", np])
+        # One iteration of slack each way: round-off decides the last one (as for isph-cg).
+        for i, jacobi in enumerate(counts["isph-cg", np]):
+            fewer_blocks = counts["isph-ssor", np // 2][i]
+            assert fewer_blocks - 1 <= counts["isph-ssor", np][i] <= jacobi + 1, (np, i, counts)
 
 
 def test_fluidised_bed_agrees_on_one_two_and_four_ranks(isphdem, tmp_path):

@@ -115,9 +115,15 @@ def test_porous_dam_break_agrees_on_one_and_two_ranks(isphdem, tmp_path):
     # variable smoothing) at r0 = 1 cm for 0.6 s: decomposed at 2 ranks it follows the serial
     # run to the PPE tolerance. The water enters the dam from 0.1 s; at 0.55 s a pair beyond its
     # own support 2 h_ij joined interior clusters that the serial test keeps apart, which threw
-    # the run off by 0.5 r0 at 0.6 s (FluidSolver::clusters_within_support). Measured: 2.2e-7 r0,
-    # 1e-7 rho g H. The same run with another cell-sort interval (round-off only) differs by
-    # 1e-6 r0 at 0.6 s and 0.1 r0 at 0.8 s: the splash amplifies any difference, hence 0.6 s.
+    # the run off by 0.5 r0 at 0.6 s (FluidSolver::clusters_linked). The same run with another
+    # cell-sort interval (round-off only) differs by 1e-6 r0 at 0.6 s and 0.1 r0 at 0.8 s: the
+    # splash amplifies any difference, hence 0.6 s. The default PPE backend, isph-ssor, is block
+    # SSOR over the ranks, so the two runs take different iterates to the same tolerance: each
+    # step's pressures differ by up to the solver's error, and the splash amplifies that. Measured
+    # at 0.6 s, max |dx| / r0 (max |dp| / rho g H): 2.1e-3 (1.0e-3) at ppe_tol 1e-8, 2.6e-4
+    # (1.2e-4) at 1e-9, 6.8e-6 (1.2e-6) at 1e-10; the difference follows the tolerance, so at
+    # 1e-10 it sits near round-off's and any decomposition error (a missed ghost, a cluster
+    # joined differently, as above) stands out against 1e-3 r0 and 1 % of rho g H.
     case = ROOT / "cases" / "dambreak_porous" / "in.dambreak_porous"
     r0, rho_g_H = 1.0, 1.0 * 981 * 24.0  # cgs, the column's height
     logs, outputs = {}, {}
@@ -125,7 +131,7 @@ def test_porous_dam_break_agrees_on_one_and_two_ranks(isphdem, tmp_path):
         cwd = tmp_path / f"np{np}"
         cwd.mkdir()
         run_script(isphdem, case, cwd, np=np,
-                   variables={"r0": r0, "dt": 4e-4, "t_end": 0.6, "out": "out"})
+                   variables={"r0": r0, "dt": 4e-4, "t_end": 0.6, "ppe_tol": 1e-10, "out": "out"})
         logs[np] = thermo_lines(cwd / "log.run")
         outputs[np] = last_output(cwd / "out")
         if np > 1:

@@ -14,9 +14,13 @@ import profile as channel  # noqa: E402
 CASE = ROOT / "cases" / "smagorinsky_channel" / "in.smagorinsky_channel"
 H, NU, GX = 1.0, 1.0, 800.0   # the deck's defaults (cgs)
 DT = {20: 1e-4, 40: 5e-5}     # viscous limit 0.125 h^2 / (nu + nu_T) at each resolution
-# The profile is averaged over the outputs of the last 0.2 s, every 0.01 s: from 0.8 s the
-# slowest start-up mode, exp(-pi^2 nu t / H^2), is below 4e-4 of the steady speed.
+# The profile is averaged over the outputs from 0.8 s on, every 0.01 s: from 0.8 s the slowest
+# start-up mode, exp(-pi^2 nu t / H^2), is below 4e-4 of the steady speed. The laminar channel
+# runs to 2 s: its particle lattice goes disordered at ~0.45 s, and the mean error then wanders
+# by +-0.5 % of the centre speed over ~0.1 s (at H/r0 = 20), so 0.2 s of it gave 2.05-2.54 % from
+# run to run (README); 1.2 s averages that out. The turbulent runs are damped by nu_T: 1 s.
 T_FROM, T_OUT = 0.8, 0.01
+T_END = {0.0: 2.0, 1.0: 1.0}  # by Cs
 SCATTER = 0.03  # rms particle noise about the profile: measured 0.3-1.3 % (README)
 _runs = {}
 
@@ -27,7 +31,7 @@ def channel_error(isphdem_module, tmp_path_factory):
         if (res, cs) not in _runs:
             cwd = tmp_path_factory.mktemp(f"channel_{res}_{cs}")
             run_script(isphdem_module, CASE, cwd,
-                       variables={"res": res, "Cs": cs, "dt": DT[res], "out": "out",
+                       variables={"res": res, "Cs": cs, "dt": DT[res], "t_end": T_END[cs], "out": "out",
                                   "output_every": round(T_OUT / DT[res])})
             err, scatter, time = channel.profile_error(cwd / "out", H, NU, GX, cs * H / res, res, T_FROM)
             log = (cwd / "log.run").read_text()
@@ -52,8 +56,8 @@ def test_laminar_channel_converges(channel_error):
 
 
 @pytest.mark.parametrize("res, bound", [
-    (20, 0.03),  # the laminar channel's error at this resolution (2.05 %): the walls', not the model's
-    (40, 0.01),  # the same at 40 across (0.58 %)
+    (20, 0.03),  # the laminar channel's error at this resolution (2.3 %): the walls', not the model's
+    (40, 0.01),  # the same at 40 across (0.6 %)
 ])
 def test_smagorinsky_profile(channel_error, res, bound):
     err, time, log = channel_error(res, 1.0)

@@ -74,7 +74,7 @@ struct FluidSettings {
   // -A h |v| dt grad C down the gradient of the particle concentration C = sum_j V_j W_ij,
   // tangentially only on the free surface. 0 turns it off.
   double shifting = 2.0;
-  std::string ppe_solver = "isph-cg";
+  std::string ppe_solver = "isph-ssor";
   SolverControl ppe;
   int sort_every = 10;          // reorder particles by cell every this many steps
   TimeStepCheck dt_check = TimeStepCheck::warn;
