@@ -19,6 +19,13 @@ import isph_output  # noqa: E402
 from thermo import read_thermo  # noqa: E402
 
 
+# Bounds of the violent impact (test_violent_impact_past_the_second_impact; scripts/robustness
+# holds its runs to them too), in sqrt(2 g H) and rho g H.
+IMPACT_H = 0.3
+IMPACT_SPEED_BOUND = 5
+IMPACT_SENSOR_BOUND = 20
+
+
 def check_fluid(workdir, lo, hi, log="log.run", out="out", volume_tol=0.01):
     """Finished, finite, inside [lo, hi] on the bounded axes, volume within 1 %; returns the
     thermo and the last output."""
@@ -48,7 +55,7 @@ def test_violent_impact_past_the_second_impact(isphdem, tmp_path, res):
     impact (t* ~ 2.4), the run-up jet falling back into the tank (the second impact, t* ~ 5-6)
     and the wave reflected to the far wall. The tank is given an open top at 1.5 m so the run-up
     stays inside the domain."""
-    H, g, rho = 0.3, 9.81, 997.0
+    H, g, rho = IMPACT_H, 9.81, 997.0
     run_script(isphdem, ROOT / "cases" / "lobovsky" / "in.lobovsky", tmp_path,
                variables={"res": res, "t_star": 8, "Ht": 1.5, "out": "out"})
     thermo, _, drift = check_fluid(tmp_path, (0.0, 0.0), (1.61, None))
@@ -69,10 +76,10 @@ def test_violent_impact_past_the_second_impact(isphdem, tmp_path, res):
     assert gain < 0.01
     # Jets at the wall may outrun the free-fall speed sqrt(2gH) (a flip-through), by a few
     # times at most; five times would be a particle shot off by the PPE.
-    assert speed < 5 * math.sqrt(2 * g * H)
+    assert speed < IMPACT_SPEED_BOUND * math.sqrt(2 * g * H)
     # The measured peaks at this sensor are 1.8-2.0 rho g H; ten times that would mean a
     # broken PPE rather than an impact.
-    assert sensor < 20
+    assert sensor < IMPACT_SENSOR_BOUND
 
 
 @pytest.mark.parametrize("r0, t_end", [(1.0, 0.8), pytest.param(0.5, 0.8, marks=pytest.mark.full)])
