@@ -83,7 +83,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"gradient_correction", "auto|all|surface", "auto",
        "with the corrected gradient: at every particle (all), or Eq. (29) plus the corrected normal part at the free surface (surface); auto: all in 3-d, surface in 2-d"},
       {"shifting", "A", "2", "particle shifting coefficient (Skillen et al. 2013); 0: off"},
-      {"ppe_solver", "isph-cg|isph-ssor|eigen-cg|eigen-ic|hypre-amg", "isph-ssor", "linear solver of the PPE"},
+      {"ppe_solver", "isph-cg|isph-ssor|eigen-cg|eigen-ic|hypre-amg|default", "isph-ssor",
+       "linear solver of the PPE (default: the library's, so a deck's variable need not repeat it)"},
       {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
       {"ppe_maxiter", "N", "1000", "iteration limit of the PPE solve"},
       {"ppe_check", "warn|error", "warn",
@@ -318,13 +319,14 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     }
     else if (key == "ppe_solver") {
       s.ppe_solver = word(k++, "ppe_solver");
+      if (s.ppe_solver == "default") s.ppe_solver = isph::FluidSettings{}.ppe_solver;
       bool known = false;
       std::string valid;
       for (const auto &name : isph::pressure_solver_names()) {
         known = known || name == s.ppe_solver;
         valid += " " + name;
       }
-      if (!known) fail("keyword 'ppe_solver' expects one of" + valid + ", got '" + s.ppe_solver + "'");
+      if (!known) fail("keyword 'ppe_solver' expects one of" + valid + " default, got '" + s.ppe_solver + "'");
     }
     else if (key == "gradient_correction") {
       const std::string w = word(k++, "gradient_correction");

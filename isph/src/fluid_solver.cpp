@@ -1293,21 +1293,28 @@ void FluidSolver::number_unknowns_across_ranks(const std::vector<std::uint8_t> &
   ppe_global_rows_ = static_cast<std::size_t>(rows.global);
 }
 
-// A floating group's right-hand side made compatible: its mean (over all ranks) removed.
+// A floating group's right-hand side made compatible: its mean (over all ranks) removed, twice.
+// The source of a closed volume is often a large constant (gamma's density term, where the
+// summation density of the whole volume sits off rho_hat) over a small varying part; one pass
+// leaves a mean of the constant's rounding error, ~1e-16 of it, which can be the same order as
+// the tolerance times the varying part, and no solver can remove it: in cases/darcy_channel
+// (varying part 6e-14, left mean 5e-9 of it) block SSOR CG then ran 1000 iterations and
+// diverged (residual 1e5 |b|) at 1 step in 10, Jacobi CG less often. The second pass removes the
+// first one's rounding, leaving ~1e-16 of the varying part.
 void FluidSolver::remove_floating_means(std::vector<double> &rhs) const {
   if (floating_.empty()) return;
-  std::vector<double> sum(floating_.size(), 0.0), count(floating_.size(), 0.0);
-  for (std::size_t g = 0; g < floating_.size(); ++g) {
-    for (int r : floating_[g]) sum[g] += rhs[r];
-    count[g] = static_cast<double>(floating_[g].size());
-  }
-  if (decomposition_) {
-    decomposition_->sum(sum);
-    decomposition_->sum(count);
-  }
-  for (std::size_t g = 0; g < floating_.size(); ++g) {
-    const double mean = sum[g] / count[g];
-    for (int r : floating_[g]) rhs[r] -= mean;
+  std::vector<double> count(floating_.size(), 0.0);
+  for (std::size_t g = 0; g < floating_.size(); ++g) count[g] = static_cast<double>(floating_[g].size());
+  if (decomposition_) decomposition_->sum(count);
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<double> sum(floating_.size(), 0.0);
+    for (std::size_t g = 0; g < floating_.size(); ++g)
+      for (int r : floating_[g]) sum[g] += rhs[r];
+    if (decomposition_) decomposition_->sum(sum);
+    for (std::size_t g = 0; g < floating_.size(); ++g) {
+      const double mean = sum[g] / count[g];
+      for (int r : floating_[g]) rhs[r] -= mean;
+    }
   }
 }
 

@@ -36,7 +36,11 @@ def darcy_velocity(out_dir, target):
 
 @pytest.mark.parametrize("target, dt", [(0.01, 0.01), (10.0, 0.002)])
 def test_darcy_velocity_matches_resistance_law(isphdem, tmp_path, target, dt):
-    run_script(isphdem, CASE, tmp_path, variables={"U": target, "dt": dt, "out": "out"})
+    # ppe_check error: every step's PPE must converge. The periodic column is one closed volume
+    # (a singular PPE, its right-hand side's mean removed); with that mean removed in one pass,
+    # rounding left the Darcy run inconsistent at the tolerance and CG hit its 1000-iteration
+    # limit at 1 step in 10 (session 13).
+    run_script(isphdem, CASE, tmp_path, variables={"U": target, "dt": dt, "out": "out", "ppe_check": "error"})
     mean_darcy, expected, regime, last = darcy_velocity(tmp_path / "out", target)
     fluid = last["kind"] == 0
     print(f"darcy {regime}: U = {mean_darcy:.5g} cm/s, analytic {expected:.5g}, "
