@@ -835,10 +835,21 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // its outward normal (covered_outward, Marrone et al. 2010): the top row of a surface in a
 // porous zone is, the stretched band is not (nor, in 2-d, the row under the top row).
 //
-// A particle with fewer than a quarter of a full lattice's neighbours is a free-surface particle
-// too, whatever its density: in a porous zone a single particle of water that came in from open
-// water (mass rho r0^d against eps rho r0^d there) reaches the zone's apparent density with its
-// own mass and one neighbour, and would otherwise enter the PPE as a two-particle closed volume.
+// A particle with fewer water neighbours than a quarter of a full lattice's neighbours is a
+// free-surface particle too, whatever its density: in a porous zone a single particle of water
+// that came in from open water (mass rho r0^d against eps rho r0^d there) reaches the zone's
+// apparent density with its own mass and one neighbour, and would otherwise enter the PPE as a
+// two-particle closed volume. In open water (eps = 1) wall particles do not count: they fill a
+// support, but the wall condition carries the particle's own pressure (Neumann), so they anchor
+// nothing, and a film one or two particles thick along a wall is a free jet at p ~ 0. Counted
+// with them, the two leading particles of a dam-break front skating on the floor (0.34 r0 apart,
+// one of them with just the other as water neighbour, density 0.95-1.08 with the wall's share)
+// were interior rows held to the rest by one link at q = 1.8, got p ~ 60 rho g H and were thrown
+// (the violent impact at dt x 1.05; the dam break at a/r0 = 80). A corner site of a lattice has 7
+// of 20 water neighbours in 2-d and 16 of 56 in 3-d, so water along walls and in corners stays
+// in. Inside a porous zone the walls still count: water along a floor there is seepage carried
+// by the pore pressure, and counting water only flagged the thin seepage film under the Liu dam
+// at coarse spacing (its profile error at r0 = 1.784 cm went from 8.7 % to 21.6 %).
 void FluidSolver::detect_free_surface() {
   const std::size_t n = owned();
   const double ratio = settings_.free_surface_ratio;
@@ -849,13 +860,15 @@ void FluidSolver::detect_free_surface() {
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) { particles_.free_surface[i] = 0; continue; }
     const double target = particles_.porosity[i] * settings_.density;
-    std::uint32_t count = static_cast<std::uint32_t>(neighbours_.end(i) - neighbours_.begin(i));
-    if (variable) { // the lists reach the largest support: count the pair's own support only
-      count = 0;
-      for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
-        const auto j = neighbours_[k];
-        count += norm(nb.r_ij(i, j)) < 2.0 * nb.h(i, j);
-      }
+    // Open water: water neighbours only (walls fill a support but do not anchor a row); in a
+    // porous zone, walls too (see above).
+    const bool open_water = particles_.porosity[i] >= 1.0;
+    std::uint32_t count = 0;
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      if (j == i || (open_water && particles_.kind[j] != Kind::fluid)) continue;
+      // variable smoothing: the lists reach the largest support; count the pair's own only
+      count += !variable || norm(nb.r_ij(i, j)) < 2.0 * nb.h(i, j);
     }
     bool surface = particles_.apparent_density[i] < ratio * target;
     if (surface && particles_.porosity[i] < 1.0) {

@@ -24,6 +24,10 @@ from thermo import read_thermo  # noqa: E402
 IMPACT_H = 0.3
 IMPACT_SPEED_BOUND = 5
 IMPACT_SENSOR_BOUND = 20
+# The tank's open top, in m: the height a particle leaving the floor at the speed bound
+# reaches, (5 sqrt(2 g H))^2 / 2 g = 25 H. Below it, a run-up jet within the bound was a
+# "left the domain" failure (session 13: the jet tip at 5.3 m/s over a 1.5 m top).
+IMPACT_TOP = IMPACT_SPEED_BOUND ** 2 * IMPACT_H
 
 
 def check_fluid(workdir, lo, hi, log="log.run", out="out", volume_tol=0.01):
@@ -53,11 +57,11 @@ def check_fluid(workdir, lo, hi, log="log.run", out="out", volume_tol=0.01):
 def test_violent_impact_past_the_second_impact(isphdem, tmp_path, res):
     """Dam break against a wall (Lobovsky geometry, H = 0.3 m) to t sqrt(g/H) = 8: the first
     impact (t* ~ 2.4), the run-up jet falling back into the tank (the second impact, t* ~ 5-6)
-    and the wave reflected to the far wall. The tank is given an open top at 1.5 m so the run-up
-    stays inside the domain."""
+    and the wave reflected to the far wall. The tank's open top is at IMPACT_TOP, above any
+    particle within the speed bound."""
     H, g, rho = IMPACT_H, 9.81, 997.0
     run_script(isphdem, ROOT / "cases" / "lobovsky" / "in.lobovsky", tmp_path,
-               variables={"res": res, "t_star": 8, "Ht": 1.5, "out": "out"})
+               variables={"res": res, "t_star": 8, "Ht": IMPACT_TOP, "out": "out"})
     thermo, _, drift = check_fluid(tmp_path, (0.0, 0.0), (1.61, None))
     speed = float(thermo["water[4]"].max())
     sensor = float(np.abs(thermo["ps"]).max())
