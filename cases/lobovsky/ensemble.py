@@ -57,48 +57,49 @@ def run_draws(res, draw_factors, folder, jobs):
         return list(pool.map(lambda f: run_draw(res, f, folder), draw_factors))
 
 
-def median_curve(logs):
-    """(t*, median p* over the draws running at each instant, draws running) on the measured
-    t* grid inside sensor.WINDOW; the median is nan where fewer than half of the draws run."""
+def read(logs):
+    """Each draw's sensor history (t*, p*), read once from its log."""
+    return [sensor.simulated(log) for log in logs]
+
+
+def median_curve(draws):
+    """(t*, median p* over the draws running at each instant, draws running, the draws on the
+    grid) on the measured t* grid inside sensor.WINDOW; the median is nan where fewer than half
+    of the draws run."""
     t_grid = sensor.measured()[0]
     t_grid = t_grid[(t_grid >= sensor.WINDOW[0]) & (t_grid <= sensor.WINDOW[1])]
-    curves = []
-    for log in logs:
-        t, p = sensor.simulated(log)
-        curves.append(np.where(t_grid <= t[-1], np.interp(t_grid, t, p), np.nan))
-    curves = np.array(curves)
+    curves = np.array([np.where(t_grid <= t[-1], np.interp(t_grid, t, p), np.nan) for t, p in draws])
     running = np.sum(~np.isnan(curves), axis=0)
     median = np.full(t_grid.shape, np.nan)
-    enough = running >= 0.5 * len(logs)
+    enough = running >= 0.5 * len(draws)
     median[enough] = np.nanmedian(curves[:, enough], axis=0)
     return t_grid, median, running, curves
 
 
-def compare(logs):
-    """The median curve's first peak against the measured band, as a dict."""
-    t, median, running, _ = median_curve(logs)
+def compare(draws):
+    """The median curve's first peak against the measured band, as a dict (draws: read())."""
+    t, median, _, _ = median_curve(draws)
     valid = ~np.isnan(median)
     t_peak, p_peak = sensor.first_peak(t[valid], median[valid])
-    (t0, t1), (p_lo, p_hi), (t_med, p_med) = sensor.band()
-    single = [sensor.first_peak(*sensor.simulated(log)) for log in logs]
-    return {"draws": len(logs), "median_first_peak_t_star": t_peak, "median_first_peak_p_star": p_peak,
+    _, (p_lo, p_hi), (t_med, p_med) = sensor.band()
+    return {"draws": len(draws), "median_first_peak_t_star": t_peak, "median_first_peak_p_star": p_peak,
             "measured_median_peak": [t_med, p_med], "measured_peak_values": [p_lo, p_hi],
             "covered_until_t_star": float(t[valid][-1]),
-            "single_draw_first_peaks_p_star": [p for _, p in single]}
+            "single_draw_first_peaks_p_star": [sensor.first_peak(t, p)[1] for t, p in draws]}
 
 
-def plot(logs, path):
+def plot(draws, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    t, median, _, curves = median_curve(logs)
+    t, median, _, curves = median_curve(draws)
     tm, lo, med, hi = sensor.measured()
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.fill_between(tm, lo, hi, color="tab:blue", alpha=0.25, label="measured 2.5-97.5 %")
     ax.plot(tm, med, color="tab:blue", label="measured median")
     for c in curves:
         ax.plot(t, c, color="0.6", lw=0.5)
-    ax.plot(t, median, color="tab:red", lw=2, label=f"median of {len(logs)} draws")
+    ax.plot(t, median, color="tab:red", lw=2, label=f"median of {len(draws)} draws")
     ax.set(xlim=sensor.WINDOW, ylim=(-0.5, 6), xlabel="t sqrt(g/H)", ylabel="p / (rho g H)",
            title="Lobovsky sensor 2: draws (grey, clipped at 6) and their median")
     ax.legend(loc="upper right", fontsize=8)
@@ -124,12 +125,13 @@ def main():
             sys.exit(f"ensemble.py: no draws (dt_x*/log.run) in {folder}")
     else:
         logs = run_draws(args.res, factors(args.draws, args.spread), folder, args.jobs)
-    result = compare(logs)
+    draws = read(logs)
+    result = compare(draws)
     print(json.dumps(result, indent=1))
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
     if args.plot:
-        plot(logs, args.plot)
+        plot(draws, args.plot)
 
 
 if __name__ == "__main__":

@@ -861,10 +861,10 @@ void FluidSolver::detect_free_surface() {
     if (particles_.kind[i] != Kind::fluid) { particles_.free_surface[i] = 0; continue; }
     const double target = particles_.porosity[i] * settings_.density;
     // Open water: water neighbours only (walls fill a support but do not anchor a row); in a
-    // porous zone, walls too (see above).
+    // porous zone, walls too (see above). Only count < fewest matters: stop at fewest.
     const bool open_water = particles_.porosity[i] >= 1.0;
     std::uint32_t count = 0;
-    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i) && count < fewest; ++k) {
       const auto j = neighbours_[k];
       if (j == i || (open_water && particles_.kind[j] != Kind::fluid)) continue;
       // variable smoothing: the lists reach the largest support; count the pair's own only

@@ -17,7 +17,7 @@ DRAWS, SPREAD = 17, 0.1  # dt x 0.9 .. 1.1 (ensemble.py's defaults)
 @pytest.mark.full
 def test_ensemble_first_impact_peak_inside_measured_band(tmp_path):
     logs = ensemble.run_draws(60, ensemble.factors(DRAWS, SPREAD), tmp_path, jobs=2)
-    result = ensemble.compare(logs)
+    result = ensemble.compare(ensemble.read(logs))
     t_peak, p_peak = result["median_first_peak_t_star"], result["median_first_peak_p_star"]
     _, (p_lo, p_hi), (t_med, p_med) = sensor.band()
     single = result["single_draw_first_peaks_p_star"]
