@@ -48,7 +48,7 @@ def read_step(path):
 
 CHECKPOINT_COUNTERS = ("steps", "next_id", "wall_reflections", "particles_added",
                        "particles_removed", "ppe_iterations", "ppe_converged", "dem_step",
-                       "removed_by_walls")
+                       "removed_by_walls", "set_apart")
 
 
 def read_checkpoint(path):

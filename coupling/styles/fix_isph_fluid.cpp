@@ -80,9 +80,11 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"free_surface", "ratio", "0.95", "density ratio below which p = 0 (free surface)"},
       {"pressure_gradient", "corrected|symmetric|difference", "corrected",
        "pressure gradient of the corrector (symmetric is the paper's Eq. (29))"},
-      {"gradient_correction", "auto|all|surface", "auto",
-       "with the corrected gradient: at every particle (all), or Eq. (29) plus the corrected normal part at the free surface (surface); auto: all in 3-d, surface in 2-d"},
+      {"gradient_correction", "auto|all|surface|cut", "auto",
+       "with the corrected gradient: at every particle (all), or Eq. (29) plus the corrected normal part at the free surface (surface), and also where the support is cut off (cut: |grad C| above half a lattice surface's); auto: all in 3-d, surface in 2-d"},
       {"shifting", "A", "2", "particle shifting coefficient (Skillen et al. 2013); 0: off"},
+      {"closest_approach", "d/r0", "0",
+       "water pairs closer than d r0 are set apart to it after the position update; 0: off"},
       {"ppe_solver", "isph-cg|isph-ssor|eigen-cg|eigen-ic|hypre-amg|default", "isph-ssor",
        "linear solver of the PPE (default: the library's, so a deck's variable need not repeat it)"},
       {"ppe_tol", "value", "1e-8", "relative residual of the PPE solve"},
@@ -333,7 +335,13 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       if (w == "auto") s.gradient_correction = isph::GradientCorrection::automatic;
       else if (w == "all") s.gradient_correction = isph::GradientCorrection::everywhere;
       else if (w == "surface") s.gradient_correction = isph::GradientCorrection::surface;
-      else fail("keyword 'gradient_correction' expects auto, all or surface, got '" + w + "'");
+      else if (w == "cut") s.gradient_correction = isph::GradientCorrection::cut_off;
+      else fail("keyword 'gradient_correction' expects auto, all, surface or cut, got '" + w + "'");
+    }
+    else if (key == "closest_approach") {
+      s.closest_approach = number(k++, "closest_approach");
+      if (!(s.closest_approach >= 0.0 && s.closest_approach < 1.0))
+        fail("keyword 'closest_approach' expects 0 <= d/r0 < 1 (a lattice's pairs are r0 apart)");
     }
     else if (key == "shifting") {
       s.shifting = number(k++, "shifting");
@@ -526,9 +534,14 @@ void FixIsphFluid::report_settings() {
               ? ((s.gradient_correction == isph::GradientCorrection::everywhere ||
                   (s.gradient_correction == isph::GradientCorrection::automatic && s.dimension == 3))
                      ? " (corrected at every particle)"
-                     : " (Eq. (29), corrected normal part at the free surface)")
+                     : (s.gradient_correction == isph::GradientCorrection::cut_off
+                            ? " (Eq. (29), corrected normal part at the free surface and where the support is cut off)"
+                            : " (Eq. (29), corrected normal part at the free surface)"))
               : "")
       << "\n"
+      << "  shifting A " << s.shifting;
+  if (s.closest_approach > 0.0) out << "; water pairs kept " << s.closest_approach << " r0 apart";
+  out << "\n"
       << "  PPE " << s.ppe_solver << ", tol " << s.ppe.tolerance << ", maxiter "
       << s.ppe.max_iterations << "\n";
   if (const isph::Decomposition *d = solver_->decomposition())
@@ -870,6 +883,12 @@ void FixIsphFluid::post_run() {
                 "moving_walls %ld, turbulence %ld, level_control %ld\n",
                 e.porosity, e.resistance, e.piezo_head, e.grains, e.moving_walls, e.turbulence,
                 e.level_control);
+  utils_print(line);
+  // The position update's safeguards (FluidSolver::reflect_at_box_walls, keep_off_moving_walls,
+  // keep_pairs_apart): how often the scheme alone did not keep the water in place.
+  const auto &report = solver_->last_step();
+  std::snprintf(line, sizeof line, "fix isph/fluid safeguards: wall reflections %ld, particles set apart %ld\n",
+                report.wall_reflections, report.set_apart);
   utils_print(line);
 }
 

@@ -23,7 +23,7 @@ using hdf5::Handle;
 using hdf5::QuietHdf5;
 
 const char *const kPrefix = "isph checkpoint: ";
-constexpr long long kFormat = 2; // 2: the moving walls and removed_by_walls
+constexpr long long kFormat = 3; // 2: the moving walls and removed_by_walls; 3: set_apart
 
 hid_t check_id(hid_t id, const std::string &what) {
   if (id < 0) throw std::runtime_error(kPrefix + what);
@@ -210,7 +210,7 @@ void write_checkpoint(const std::string &path, const FluidSolver &solver, long l
   write_attribute<std::int64_t>(
       file.get(), "counters",
       {st.steps, st.next_id, st.wall_reflections, st.particles_added, st.particles_removed,
-       st.last_ppe.iterations, st.last_ppe.converged, host_step, st.removed_by_walls});
+       st.last_ppe.iterations, st.last_ppe.converged, host_step, st.removed_by_walls, st.set_apart});
   Handle group(check_id(H5Gcreate2(file.get(), "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                         "cannot create group particles in '" + path + "'"),
                H5Gclose);
@@ -269,7 +269,7 @@ Checkpoint read_checkpoint(const std::string &path, const FluidSettings &setting
   SolverState &st = c.state;
   st.time = read_attribute<double>(file.get(), "time", 1, path)[0];
   st.last_ppe.residual = read_attribute<double>(file.get(), "ppe_residual", 1, path)[0];
-  const auto counters = read_attribute<std::int64_t>(file.get(), "counters", 9, path);
+  const auto counters = read_attribute<std::int64_t>(file.get(), "counters", 10, path);
   st.steps = counters[0];
   st.next_id = counters[1];
   st.wall_reflections = counters[2];
@@ -279,6 +279,7 @@ Checkpoint read_checkpoint(const std::string &path, const FluidSettings &setting
   st.last_ppe.converged = counters[6] != 0;
   c.host_step = counters[7];
   st.removed_by_walls = counters[8];
+  st.set_apart = counters[9];
   if (H5Lexists(file.get(), "particles", H5P_DEFAULT) <= 0)
     throw std::invalid_argument(kPrefix + std::string("'") + path + "' has no particles group");
   Handle group(check_id(H5Gopen2(file.get(), "particles", H5P_DEFAULT), "cannot open particles"),

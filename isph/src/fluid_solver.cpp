@@ -158,6 +158,7 @@ FluidSolver::FluidSolver(FluidSettings settings)
   pressure_solver_ = make_pressure_solver(s.ppe_solver);
   lattice_sum_ = lattice_kernel_sum(kernel_, s.spacing);
   lattice_moment_ = lattice_gradient_moment(kernel_, s.spacing);
+  surface_gradient_ = lattice_surface_gradient(kernel_, s.spacing);
   {
     // Neighbours of a site of a full lattice (the reference of the free-surface count).
     const int reach = static_cast<int>(std::ceil(s.support() / s.spacing));
@@ -1372,6 +1373,7 @@ void FluidSolver::correct(double dt) {
   const bool correct_everywhere =
       s.gradient_correction == GradientCorrection::everywhere ||
       (s.gradient_correction == GradientCorrection::automatic && s.dimension == 3);
+  const bool correct_cut_off = s.gradient_correction == GradientCorrection::cut_off;
   const bool keep_gradient = porous(); // for the hydraulic gradient and the buoyancy
   if (keep_gradient) pressure_gradient_.assign(particles_.size(), Vec3());
 #pragma omp parallel for schedule(static)
@@ -1402,6 +1404,21 @@ void FluidSolver::correct(double dt) {
       //   the row beneath (one is pulled, the other pushed, and the pair drives itself along the
       //   surface): a 2-d still tank sloshed from ~2 s; with this scheme it stays still for
       //   20 000 steps. A mixture (corrected in the bulk, Eq. (29) near the surface) fails both.
+      //   The same holds wherever the support is cut off, not only at particles flagged free
+      //   surface: Eq. (29)'s 2 p_i grad C pushes a particle with a cut-off support outward in
+      //   proportion to its own pressure. Water thrown against a wall is interior by its
+      //   density (the wall's share, the impact's compression) while its kernel is still open
+      //   on the far side: in the violent impact at H/r0 = 30 a tongue two particles thick
+      //   reached the end wall's corner, turned interior at p ~ 1e5 Pa (32 rho g H, the
+      //   one-step impulse of stopping it) and its top particles (|grad C| = 0.65-0.8 of a
+      //   lattice surface's) left at 13 m/s (5.5 sqrt(2 g H)). gradient_correction cut also
+      //   corrects the normal part where |grad C| exceeds half a lattice surface row's
+      //   (surface_gradient_): about 1 % of the interior water of that run, none of a
+      //   lattice's (the row below a lattice surface has 0.06 of the surface's, the bulk 0;
+      //   walls fill the support). With closest_approach 0.5 it kept every draw of that case
+      //   below 2.1 sqrt(2 g H), but the tongue, no longer thrown, is stopped in one step: a
+      //   one-step pressure spike at the end-wall sensor of 19-53 rho g H at the first impact
+      //   (README, "Robustness under the time step"); not the default.
       // Where the correction is ill-conditioned (jets, droplets) Eq. (29) is kept.
       Vec3 corrected;
       if (correct_everywhere) {
@@ -1410,15 +1427,16 @@ void FluidSolver::correct(double dt) {
         break;
       }
       grad_p = gradient_symmetric_volume(nb, i, density, pressure);
-      if (particles_.free_surface[i] && gradient_corrected(nb, i, density, pressure, 0.25, corrected)) {
-        Vec3 normal; // grad C = sum_j V_j grad W_ij, along the surface normal
-        for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
-          const auto j = neighbours_[k];
-          normal += nb.grad_W(i, j, nb.r_ij(i, j)) * (nb.mass(i, j) / density(j));
-        }
-        const double n2 = norm2(normal);
-        if (n2 > 0.0) grad_p += normal * (dot(normal, corrected - grad_p) / n2);
+      if (!particles_.free_surface[i] && !correct_cut_off) break;
+      Vec3 normal; // grad C = sum_j V_j grad W_ij, along the surface normal
+      for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+        const auto j = neighbours_[k];
+        normal += nb.grad_W(i, j, nb.r_ij(i, j)) * (nb.mass(i, j) / density(j));
       }
+      const double n2 = norm2(normal);
+      const bool cut_off = particles_.free_surface[i] || n2 > 0.25 * surface_gradient_ * surface_gradient_;
+      if (cut_off && n2 > 0.0 && gradient_corrected(nb, i, density, pressure, 0.25, corrected))
+        grad_p += normal * (dot(normal, corrected - grad_p) / n2);
       break;
     }
     }
@@ -1436,25 +1454,90 @@ void FluidSolver::correct(double dt) {
     if (kind[i] != Kind::fluid) continue;
     // The intrinsic velocity with the porosity of the particle's apparent volume (see
     // operator_density), so that the particles spread as their apparent volumes swell.
-    Vec3 r = s.box.wrap(particles_.position[i] + v[i] * (dt / porosity[i]));
-    // Safeguard: the pressure keeps particles off the walls, but a free-surface particle (p = 0)
-    // sliding along a wall is not held by it. One that crosses a wall face is reflected back
-    // and loses its velocity into the wall; the count is reported.
-    for (int a = 0; a < s.dimension; ++a) {
-      if (s.wall[2 * a] && r[a] < s.box.lo[a]) {
-        r[a] = 2.0 * s.box.lo[a] - r[a];
-        v[i][a] = std::max(v[i][a], 0.0);
-        ++wall_reflections_;
-      }
-      if (s.wall[2 * a + 1] && r[a] > s.box.hi[a]) {
-        r[a] = 2.0 * s.box.hi[a] - r[a];
-        v[i][a] = std::min(v[i][a], 0.0);
-        ++wall_reflections_;
-      }
-    }
-    particles_.position[i] = r;
+    particles_.position[i] = reflect_at_box_walls(particles_.position[i] + v[i] * (dt / porosity[i]), v[i]);
   }
+  if (s.closest_approach > 0.0) keep_pairs_apart();
   if (!wall_blocks_.empty()) keep_off_moving_walls(dt);
+}
+
+// Safeguard: the pressure keeps particles off the walls, but a free-surface particle (p = 0)
+// sliding along a wall is not held by it. One that crosses a wall face is reflected back and
+// loses its velocity into the wall; the count is reported. Returns r wrapped into the box.
+Vec3 FluidSolver::reflect_at_box_walls(Vec3 r, Vec3 &v) {
+  const auto &s = settings_;
+  r = s.box.wrap(r);
+  for (int a = 0; a < s.dimension; ++a) {
+    if (s.wall[2 * a] && r[a] < s.box.lo[a]) {
+      r[a] = 2.0 * s.box.lo[a] - r[a];
+      v[a] = std::max(v[a], 0.0);
+      ++wall_reflections_;
+    }
+    if (s.wall[2 * a + 1] && r[a] > s.box.hi[a]) {
+      r[a] = 2.0 * s.box.hi[a] - r[a];
+      v[a] = std::min(v[a], 0.0);
+      ++wall_reflections_;
+    }
+  }
+  return r;
+}
+
+// Safeguard for pairs of water particles, as the reflection is for walls: a pair closer than
+// closest_approach r0 after the position update is set apart to that distance along the line
+// of centres, each particle moving by the other's share of the pair's mass, and loses the
+// normal part of its relative (intrinsic) velocity if it approaches (a perfectly inelastic
+// collision along the line of centres: momentum is kept, energy only lost). Nothing else
+// keeps two free-surface particles (p = 0) apart: their pressure gradient is that of their
+// neighbours, and the shifting's grad W vanishes as they meet. Particles at p = 0 skating
+// along the floor into the end-wall corner of the violent impact at H/r0 = 60 met there, six
+// in one r0 by r0 square at 2.2 times the water's density, two of them 0.001 r0 apart; when
+// the wave came in they became interior rows and one was thrown at 79 m/s; at
+// closest_approach 0.5 that run finishes within its bounds. It then set apart 0.6 % of the
+// particle-steps, half of them by less than 0.0007 r0 (pairs just inside 0.5 r0 in the mixing
+// after the impact). Off by
+// default: at the violent impact's coarse spacing it moved the draws' failures rather than
+// removing them (README, "Robustness under the time step"). The count is reported.
+void FluidSolver::keep_pairs_apart() {
+  const auto &s = settings_;
+  const double closest = s.closest_approach * s.spacing;
+  const std::size_t n = owned();
+  const auto &kind = particles_.kind;
+  const auto &mass = particles_.mass;
+  const auto &porosity = particles_.porosity;
+  auto &x = particles_.position;
+  auto &v = particles_.velocity;
+  if (decomposition_) {
+    decomposition_->update_ghost_positions(x);
+    decomposition_->update_ghosts(v);
+  }
+  shift_.assign(n, Vec3());
+  std::vector<Vec3> kick(n);
+  long moved = 0;
+#pragma omp parallel for schedule(static) reduction(+ : moved)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (kind[i] != Kind::fluid) continue;
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      if (j == i || kind[j] != Kind::fluid) continue;
+      const Vec3 r = s.box.minimum_image(x[i] - x[j]);
+      const double d = norm(r);
+      if (d >= closest) continue;
+      // the line of centres; a coincident pair parts along the first axis, by ID
+      const Vec3 e = d > 1e-9 * closest ? r / d : Vec3(particles_.id[i] < particles_.id[j] ? 1.0 : -1.0, 0.0, 0.0);
+      const double share = mass[j] / (mass[i] + mass[j]);
+      shift_[i] += e * (share * (closest - d));
+      const double approach = dot(v[i] / porosity[i] - v[j] / porosity[j], e);
+      if (approach < 0.0) kick[i] -= e * (share * approach);
+    }
+    moved += norm2(shift_[i]) > 0.0;
+  }
+  if (moved == 0) return;
+  set_apart_ += moved;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (kind[i] != Kind::fluid || (norm2(shift_[i]) == 0.0 && norm2(kick[i]) == 0.0)) continue;
+    v[i] += kick[i] * porosity[i];
+    if (s.dimension == 2) { shift_[i].z = 0.0; v[i].z = 0.0; }
+    x[i] = reflect_at_box_walls(x[i] + shift_[i], v[i]);
+  }
 }
 
 double FluidSolver::wall_extension(std::size_t i, std::size_t j, const Vec3 &r, double dt) const {
@@ -2032,8 +2115,6 @@ StepReport FluidSolver::step(double dt) {
   }
   report.ppe_unknowns = decomposition_ ? ppe_global_rows_ : ppe_particle_.size();
   report.pinned = pinned_;
-  report.wall_reflections = decomposition_ ? static_cast<long>(decomposition_->sum(static_cast<long long>(wall_reflections_)))
-                                           : wall_reflections_;
   {
     auto &p = particles_.pressure;
     for (std::size_t i = 0; i < owned(); ++i)
@@ -2045,6 +2126,11 @@ StepReport FluidSolver::step(double dt) {
   correct(dt);
   if (settings_.shifting > 0.0) shift(dt);
   times_.corrector += seconds_since(t0);
+  // The safeguards' counts since the start, over all ranks.
+  report.wall_reflections = decomposition_ ? static_cast<long>(decomposition_->sum(static_cast<long long>(wall_reflections_)))
+                                           : wall_reflections_;
+  report.set_apart = decomposition_ ? static_cast<long>(decomposition_->sum(static_cast<long long>(set_apart_)))
+                                    : set_apart_;
 
   // 8. Checks (collective in decomposed runs: every rank stops with the same message) and limits.
   std::string failure;
@@ -2109,6 +2195,7 @@ void FluidSolver::pair_state(State &st, Solver &solver, F &&f) {
   f(st.steps, solver.steps_);
   f(st.next_id, solver.next_id_);
   f(st.wall_reflections, solver.wall_reflections_);
+  f(st.set_apart, solver.set_apart_);
   f(st.particles_added, solver.particles_added_);
   f(st.particles_removed, solver.particles_removed_);
   f(st.levels, solver.levels_);
@@ -2137,6 +2224,7 @@ SolverState FluidSolver::state() const {
   trim(st.piezo_head);
   trim(st.hydraulic_gradient);
   st.wall_reflections = static_cast<long>(D.sum(static_cast<long long>(wall_reflections_)));
+  st.set_apart = static_cast<long>(D.sum(static_cast<long long>(set_apart_)));
   std::vector<double> counts(static_cast<std::size_t>(D.ranks()), 0.0);
   counts[static_cast<std::size_t>(D.rank())] = static_cast<double>(n);
   D.sum(counts);
@@ -2211,6 +2299,7 @@ void FluidSolver::restore(SolverState st) {
   locate_moving_walls();
   walls_claimed_ = 0;
   last_.wall_reflections = wall_reflections_;
+  last_.set_apart = set_apart_;
   diagnostics_step_ = -1;
   solids_moved_ = true;
   prepared_ = true;

@@ -36,6 +36,19 @@ double lattice_gradient_moment(const CubicSplineKernel &kernel, double spacing) 
   return sum * volume / kernel.dimension();
 }
 
+double lattice_surface_gradient(const CubicSplineKernel &kernel, double spacing) {
+  const int d = kernel.dimension();
+  const int reach = static_cast<int>(std::ceil(kernel.support() / spacing));
+  double sum = 0.0; // the component along the last axis; the others cancel
+  for (int a = -reach; a <= reach; ++a)
+    for (int b = (d == 3 ? -reach : 0); b <= (d == 3 ? reach : 0); ++b)
+      for (int c = -reach; c <= 0; ++c) { // the site's layer and those below it
+        const double r = spacing * std::sqrt(double(a * a + b * b + c * c));
+        if (r > 0.0) sum += kernel.gradient_factor(r) * c * spacing;
+      }
+  return std::abs(sum) * std::pow(spacing, d);
+}
+
 namespace {
 
 // Smallest eigenvalue of a symmetric 2x2 or 3x3 matrix (closed form, Smith 1961 for 3x3).

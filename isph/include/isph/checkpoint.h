@@ -18,7 +18,7 @@
 //     scene_integer (dimension, periodic xyz, walls xlo..zhi, wall layers), the scene; time;
 //     ppe_residual; counters (steps, next_id, wall_reflections, particles_added,
 //     particles_removed, ppe_iterations, ppe_converged, host_step = the DEM step,
-//     removed_by_walls)
+//     removed_by_walls, set_apart)
 #pragma once
 
 #include "isph/fluid_solver.h"

@@ -27,6 +27,7 @@ struct StepReport {
   std::size_t free_surface_particles = 0;
   std::size_t pinned = 0;           // floating PPE groups (no free surface): lowest p set to 0
   long wall_reflections = 0;        // particles reflected at a wall face since the start
+  long set_apart = 0;               // water particles set apart from a too close one since the start
   double dt_limit_cfl = 0.0;     // 0.25 h / v_max (cfl from the settings)
   double dt_limit_viscous = 0.0; // 0.125 h^2 / nu
 };
@@ -98,7 +99,7 @@ struct StageTimes {
 // Everything a fluid step reads from the steps before it: the particles in their current order
 // (the order of the SPH sums, so a restarted run repeats them bit for bit), the pressure that
 // warm-starts the PPE, the porosity the smoothing lengths follow, the counters (time, steps,
-// next particle ID, level-control and wall-reflection counts) and the per-particle outputs of
+// next particle ID, level-control and safeguard counts) and the per-particle outputs of
 // the last step. The checkpoint file (isph/checkpoint.h) holds one of these.
 struct SolverState {
   Particles particles;
@@ -106,6 +107,7 @@ struct SolverState {
   long steps = 0;
   std::int64_t next_id = 0;
   long wall_reflections = 0;
+  long set_apart = 0;                     // particles set apart by keep_pairs_apart
   long particles_added = 0, particles_removed = 0;
   std::vector<double> levels;             // measured level of each level zone
   std::vector<double> medium_porosity;    // porous scenes: the medium's porosity per particle
@@ -298,6 +300,8 @@ private:
   // p_w - p_i for fluid particle i and wall particle j, r = x_j - x_i (top of fluid_solver.cpp).
   double wall_extension(std::size_t i, std::size_t j, const Vec3 &r, double dt) const;
   void keep_off_moving_walls(double dt);
+  void keep_pairs_apart();
+  Vec3 reflect_at_box_walls(Vec3 r, Vec3 &v);
   bool variable_smoothing() const;
   double own_W(std::size_t i, double r) const;
   void compute_smoothing();
@@ -323,12 +327,14 @@ private:
   std::unique_ptr<PressureSolver> pressure_solver_;
   double lattice_sum_ = 1.0; // bulk summation density / rho on a perfect lattice
   double lattice_moment_ = 1.0; // lattice_gradient_moment: B = M I on a perfect lattice
+  double surface_gradient_ = 0.0; // lattice_surface_gradient: |grad C| on a lattice's top row
   int lattice_neighbours_ = 0; // neighbours of a site of a perfect lattice
   double eta2_ = 0.0;
   Vec3 grid_lo_, grid_hi_;
   std::int64_t next_id_ = 0;
   std::size_t pinned_ = 0;
   long wall_reflections_ = 0;
+  long set_apart_ = 0;
   double time_ = 0.0;
   long steps_ = 0;
 

@@ -275,4 +275,9 @@ double lattice_kernel_sum(const CubicSplineKernel &kernel, double spacing);
 // lattice are M times the integral they approximate.
 double lattice_gradient_moment(const CubicSplineKernel &kernel, double spacing);
 
+// |sum_j r0^d grad W_ij| at a site of the top layer of a half-space lattice of spacing r0: the
+// concentration gradient |grad C| of a flat free surface (0.47 / r0 for the cubic spline at
+// h = 1.2 r0 in 2-d), the measure of a cut-off support.
+double lattice_surface_gradient(const CubicSplineKernel &kernel, double spacing);
+
 } // namespace isph

@@ -23,7 +23,7 @@ enum class TimeStepCheck { off, warn, error };
 enum class GradientForm { symmetric, difference, corrected };
 // everywhere: corrected Eq. (19) at every particle; surface: Eq. (29) plus the corrected normal
 // component at free-surface particles; automatic: everywhere in 3-d, surface in 2-d.
-enum class GradientCorrection { automatic, everywhere, surface };
+enum class GradientCorrection { automatic, everywhere, surface, cut_off };
 
 // A level-control zone, an inflow or outflow buffer: the open water between lo and hi along the
 // horizontal axis `axis` (across its whole width, from the floor up) is held at the level
@@ -74,6 +74,10 @@ struct FluidSettings {
   // -A h |v| dt grad C down the gradient of the particle concentration C = sum_j V_j W_ij,
   // tangentially only on the free surface. 0 turns it off.
   double shifting = 2.0;
+  // Closest approach of two water particles, in r0: a pair closer than this after the position
+  // update is set apart to it and loses its approach speed (FluidSolver::keep_pairs_apart).
+  // 0 (the default) turns it off.
+  double closest_approach = 0.0;
   std::string ppe_solver = "isph-ssor";
   SolverControl ppe;
   int sort_every = 10;          // reorder particles by cell every this many steps

@@ -173,6 +173,36 @@ TEST(Operators, LatticeSecondMomentIsCloseToIdentity) {
   }
 }
 
+TEST(Operators, LatticeSurfaceGradientIsTheTopRowsGradC) {
+  // The top row of a regular block cut at half its height, away from the side faces: its
+  // sum_j V_j grad W_ij (grad C) points down into the water with the lattice sum's length;
+  // the row below has a small fraction of it (the free-surface correction's threshold sits
+  // between the two, FluidSolver::correct).
+  for (int dim : {2, 3}) {
+    const Cloud cloud(dim, block_size(dim), 0.0, 12345u, 0.5);
+    const double expected = isph::lattice_surface_gradient(cloud.kernel, r0);
+    const double top = (std::floor(0.5 * block_size(dim)) - 0.5) * r0;
+    int rows[2] = {0, 0};
+    for (std::size_t i = 0; i < cloud.particles.size(); ++i) {
+      const Vec3 &x = cloud.particles.position[i];
+      bool away = x.x > 2 * h && x.x < cloud.length - 2 * h;
+      if (dim == 3) away = away && x.z > 2 * h && x.z < cloud.length - 2 * h;
+      const Vec3 g = cloud.zeroth_moment(i);
+      if (away && std::abs(x.y - top) < 0.1 * r0) {
+        ++rows[0];
+        EXPECT_NEAR(g.y, -expected, roundoff * expected);
+        EXPECT_NEAR(std::hypot(g.x, g.z), 0.0, roundoff * expected);
+      } else if (away && std::abs(x.y - (top - r0)) < 0.1 * r0) {
+        ++rows[1];
+        EXPECT_LT(isph::norm(g), 0.1 * expected);
+      }
+    }
+    EXPECT_GT(rows[0], 0);
+    EXPECT_GT(rows[1], 0);
+    std::printf("[ measured ] %dD lattice surface |grad C| r0 = %.4f\n", dim, expected * r0);
+  }
+}
+
 TEST(Operators, InteriorIsLargeEnough) {
   for (int dim : {2, 3}) {
     const Cloud cloud(dim, block_size(dim), 0.1);

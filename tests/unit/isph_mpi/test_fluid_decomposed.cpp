@@ -61,23 +61,33 @@ bool ids_unique_and_complete(const std::vector<Row> &rows, std::size_t expected)
   return true;
 }
 
-void compare_with_serial(const std::string &backend, const std::string &serial_backend) {
-  const int steps = 200;
-  isph::FluidSolver serial(dam_break_settings(serial_backend));
+void compare_with_serial(const std::string &backend, const std::string &serial_backend,
+                         double closest_approach = 0.0, int steps = 200) {
+  isph::FluidSettings serial_settings = dam_break_settings(serial_backend);
+  isph::FluidSettings decomposed_settings = dam_break_settings(backend);
+  serial_settings.closest_approach = decomposed_settings.closest_approach = closest_approach;
+  isph::FluidSolver serial(serial_settings);
   build_dam_break(serial);
-  isph::FluidSolver decomposed(dam_break_settings(backend));
+  isph::FluidSolver decomposed(decomposed_settings);
   build_dam_break(decomposed);
   const std::size_t total = serial.particles().size();
   decomposed.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, decomposed.settings().box));
   serial.update_neighbours_and_density();
   decomposed.update_neighbours_and_density();
   int iterations_serial = 0, iterations_decomposed = 0;
+  long set_apart_serial = 0, set_apart_decomposed = 0;
   for (int k = 0; k < steps; ++k) {
-    iterations_serial += serial.step(dt).ppe.iterations;
+    const auto serial_report = serial.step(dt);
+    iterations_serial += serial_report.ppe.iterations;
+    set_apart_serial = serial_report.set_apart;
     const auto report = decomposed.step(dt);
     iterations_decomposed += report.ppe.iterations;
+    set_apart_decomposed = report.set_apart;
     ASSERT_TRUE(report.ppe.converged) << "step " << k + 1;
   }
+  // the pair safeguard acts on the same pairs, across the ranks' borders too
+  EXPECT_EQ(set_apart_decomposed, set_apart_serial);
+  if (closest_approach > 0.0) EXPECT_GT(set_apart_serial, 0);
   const auto a = gathered(serial), b = gathered(decomposed);
   ASSERT_TRUE(ids_unique_and_complete(a, total));
   ASSERT_TRUE(ids_unique_and_complete(b, total)) << b.size() << " particles for " << total;
@@ -90,9 +100,10 @@ void compare_with_serial(const std::string &backend, const std::string &serial_b
   const auto ds = serial.diagnostics(), dd = decomposed.diagnostics();
   if (world_rank() == 0)
     std::printf("[ measured ] dam break, %s at %d ranks vs serial %s, %d steps: max |dx| %.3e r0, "
-                "max |dp| %.3e rho g H, PPE iterations %d vs %d, volume %.9f vs %.9f\n",
+                "max |dp| %.3e rho g H, PPE iterations %d vs %d, volume %.9f vs %.9f, set apart %ld\n",
                 backend.c_str(), world_size(), serial_backend.c_str(), steps, dx / r0,
-                dp / (rho * g * H), iterations_decomposed, iterations_serial, dd.volume, ds.volume);
+                dp / (rho * g * H), iterations_decomposed, iterations_serial, dd.volume, ds.volume,
+                set_apart_serial);
   EXPECT_LT(dx, 1e-3 * r0);
   EXPECT_LT(dp, 1e-2 * rho * g * H);
   EXPECT_EQ(dd.fluid_particles, ds.fluid_particles);
@@ -108,6 +119,14 @@ TEST(FluidDecomposed, DamBreakMatchesSerialJacobiCg) { compare_with_serial("isph
 // Block SSOR over the ranks: a preconditioner that changes with the rank count, the same
 // solution to the PPE tolerance.
 TEST(FluidDecomposed, DamBreakMatchesSerialSsor) { compare_with_serial("isph-ssor", "isph-ssor"); }
+
+// The pair safeguard (closest_approach) reads the ghosts' positions and velocities after the
+// position update, and a pair across a sub-box border is set apart by each rank from its ghost
+// copy. At 0.95 r0 it sets apart 553 particle-steps of this dam break in 100 steps (4 in the
+// first 50); 100 steps, as the 4-rank run on 2 cores is slow (~2 min).
+TEST(FluidDecomposed, DamBreakWithPairSafeguardMatchesSerial) {
+  compare_with_serial("isph-cg", "isph-cg", 0.95, 100);
+}
 
 // 1000 steps (0.2 s) of a column 0.12 m wide in a 0.4 m tank (the 0.24 m tank's run-up would
 // leave it over the top): the surge crosses the sub-boxes and reaches the far wall; every
