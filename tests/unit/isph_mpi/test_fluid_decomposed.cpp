@@ -87,7 +87,9 @@ void compare_with_serial(const std::string &backend, const std::string &serial_b
   }
   // the pair safeguard acts on the same pairs, across the ranks' borders too
   EXPECT_EQ(set_apart_decomposed, set_apart_serial);
-  if (closest_approach > 0.0) EXPECT_GT(set_apart_serial, 0);
+  if (closest_approach > 0.0) {
+    EXPECT_GT(set_apart_serial, 0);
+  }
   const auto a = gathered(serial), b = gathered(decomposed);
   ASSERT_TRUE(ids_unique_and_complete(a, total));
   ASSERT_TRUE(ids_unique_and_complete(b, total)) << b.size() << " particles for " << total;
