@@ -837,8 +837,8 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // porous zone is, the stretched band is not (nor, in 2-d, the row under the top row).
 //
 // A particle with fewer water neighbours than a quarter of a full lattice's neighbours is a
-// free-surface particle too, whatever its density: in a porous zone a single particle of water
-// that came in from open water (mass rho r0^d against eps rho r0^d there) reaches the zone's
+// free-surface particle too, whatever its density short of compressed (see compressed()): in a
+// porous zone a single particle of water that came in from open water (mass rho r0^d against eps rho r0^d there) reaches the zone's
 // apparent density with its own mass and one neighbour, and would otherwise enter the PPE as a
 // two-particle closed volume. In open water (eps = 1) wall particles do not count: they fill a
 // support, but the wall condition carries the particle's own pressure (Neumann), so they anchor
@@ -851,6 +851,24 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // in. Inside a porous zone the walls still count: water along a floor there is seepage carried
 // by the pore pressure, and counting water only flagged the thin seepage film under the Liu dam
 // at coarse spacing (its profile error at r0 = 1.784 cm went from 8.7 % to 21.6 %).
+// Compressed water: a particle whose apparent density is above compressed_ratio (1.05) of
+// eps rho_f, as far above as the free-surface test's 0.95 is below. It is never a free-surface
+// particle by the neighbour count or the cluster size below, only by the density test (which it
+// fails): the PPE must see it. Water pushed into a wall corner at p = 0 piles up there
+// unopposed, because a free-surface particle's pressure gradient does not hold it off the walls:
+// in the violent impact at H/r0 = 60 six particles reached 2.2 rho_f in the end-wall corner, two of
+// them 0.001 r0 apart, and when the wave arrived and turned them interior the pressure went from
+// +1.9e4 to -3.9e5 Pa in one step and one left at 79 m/s; at H/r0 = 30 a corner pile at
+// 1.4-1.8 rho_f was slammed in one step at the first impact. Seen at once, the pile gets the
+// pressure that parts it while it forms (session 14, README "Robustness under the time step").
+// Open water only: inside a porous zone a lone particle that came in from open water is above
+// the zone's apparent density by its own mass (see detect_free_surface), and the count must
+// keep it a surface particle there.
+bool FluidSolver::compressed(std::size_t i) const {
+  return particles_.porosity[i] >= 1.0 &&
+         particles_.apparent_density[i] > settings_.compressed_ratio * settings_.density;
+}
+
 void FluidSolver::detect_free_surface() {
   const std::size_t n = owned();
   const double ratio = settings_.free_surface_ratio;
@@ -876,11 +894,11 @@ void FluidSolver::detect_free_surface() {
       const double h = variable ? smoothing_[i] : settings_.h();
       surface = !covered_outward(nb, i, h, [&](std::size_t j) { return nb.mass(i, j) / operator_density(j); });
     }
-    particles_.free_surface[i] = surface || count < fewest;
+    particles_.free_surface[i] = surface || (count < fewest && !compressed(i));
   }
-  // Interior water in a cluster of fewer than half a kernel's worth of particles (a lone particle
-  // skating along a wall into a corner or up a wall, where the wall fills its support; a few
-  // particles at the tip of a front entering a porous zone) would be PPE rows coupled to each
+  // Interior water (not compressed) in a cluster of fewer than half a kernel's worth of
+  // particles (a lone particle skating along a wall into a corner or up a wall, where the wall
+  // fills its support; a few particles at the tip of a front entering a porous zone) would be PPE rows coupled to each
   // other and to p = 0 neighbours only: their pressure is then their source alone, tens of
   // rho g H for one step, and they are thrown off (the Lobovsky impact: a particle skating up
   // the wall shot across the tank at 8 m/s; the Liu dam break). Such clusters are surface too.
@@ -905,7 +923,7 @@ void FluidSolver::detect_free_surface() {
   for (std::size_t i = 0; i < n; ++i)
     if (interior(i)) ++members[clusters.root(i)];
   for (std::size_t i = 0; i < n; ++i)
-    if (interior(i) && members[clusters.root(i)] < smallest) surface[i] = 1;
+    if (interior(i) && members[clusters.root(i)] < smallest && !compressed(i)) surface[i] = 1;
 }
 
 // Decomposed runs: the small interior clusters of detect_free_surface() as the connected
@@ -932,7 +950,7 @@ void FluidSolver::mark_small_clusters_across_ranks(std::size_t smallest) {
     if (key[i] >= 0) members[index(cluster[i])] += 1.0;
   d.sum(members);
   for (std::size_t i = 0; i < owned_count; ++i)
-    if (key[i] >= 0 && members[index(cluster[i])] < static_cast<double>(smallest)) surface[i] = 1;
+    if (key[i] >= 0 && members[index(cluster[i])] < static_cast<double>(smallest) && !compressed(i)) surface[i] = 1;
   d.update_ghosts(surface);
 }
 
@@ -1434,7 +1452,7 @@ void FluidSolver::correct(double dt) {
         normal += nb.grad_W(i, j, nb.r_ij(i, j)) * (nb.mass(i, j) / density(j));
       }
       const double n2 = norm2(normal);
-      const bool cut_off = particles_.free_surface[i] || n2 > 0.25 * surface_gradient_ * surface_gradient_;
+      const bool cut_off = particles_.free_surface[i] || (correct_cut_off && n2 > 0.25 * surface_gradient_ * surface_gradient_);
       if (cut_off && n2 > 0.0 && gradient_corrected(nb, i, density, pressure, 0.25, corrected))
         grad_p += normal * (dot(normal, corrected - grad_p) / n2);
       break;

@@ -301,6 +301,7 @@ private:
   double wall_extension(std::size_t i, std::size_t j, const Vec3 &r, double dt) const;
   void keep_off_moving_walls(double dt);
   void keep_pairs_apart();
+  bool compressed(std::size_t i) const;
   Vec3 reflect_at_box_walls(Vec3 r, Vec3 &v);
   bool variable_smoothing() const;
   double own_W(std::size_t i, double r) const;

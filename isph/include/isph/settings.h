@@ -65,6 +65,9 @@ struct FluidSettings {
   // Free surface: a fluid particle whose summation density is below this fraction of its
   // apparent density eps rho_f gets p = 0 (see FluidSolver::detect_free_surface).
   double free_surface_ratio = 0.95;
+  // Open water above this fraction of rho_f is compressed: never a free-surface particle by the
+  // neighbour count or the cluster size (FluidSolver::compressed).
+  double compressed_ratio = 1.05;
   GradientForm pressure_gradient = GradientForm::corrected;
   // With the corrected form: where the correction applies (FluidSolver::correct explains both).
   GradientCorrection gradient_correction = GradientCorrection::automatic;
