@@ -863,10 +863,17 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // pressure that parts it while it forms (session 14, README "Robustness under the time step").
 // Open water only: inside a porous zone a lone particle that came in from open water is above
 // the zone's apparent density by its own mass (see detect_free_surface), and the count must
-// keep it a surface particle there.
+// keep it a surface particle there. Nor next to a moving wall: the film squeezed between a
+// body and the floor, made PPE rows, shook the heavy box resting on the floor
+// (tests/validation/test_floating_box.py: |v_z| 1.18 cm/s against its 0.2; with the film at
+// p = 0 as before, 0.005 cm/s).
 bool FluidSolver::compressed(std::size_t i) const {
-  return particles_.porosity[i] >= 1.0 &&
-         particles_.apparent_density[i] > settings_.compressed_ratio * settings_.density;
+  if (particles_.porosity[i] < 1.0 ||
+      !(particles_.apparent_density[i] > settings_.compressed_ratio * settings_.density))
+    return false;
+  for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k)
+    if (particles_.kind[neighbours_[k]] == Kind::moving_wall) return false;
+  return true;
 }
 
 void FluidSolver::detect_free_surface() {
