@@ -78,6 +78,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"wall_layers", "N", "ceil(r_e/r0)", "layers of wall particles outside each wall face"},
       {"solid", "region-ID ...", "none", "regions turned into fixed wall particles (obstacles)"},
       {"free_surface", "ratio", "0.95", "density ratio below which p = 0 (free surface)"},
+      {"unsaturated", "ratio", "0",
+       "in porous zones, water below this density ratio next to a free-surface particle gets p = 0 too; 0: off"},
       {"pressure_gradient", "corrected|symmetric|difference", "corrected",
        "pressure gradient of the corrector (symmetric is the paper's Eq. (29))"},
       {"gradient_correction", "auto|all|surface|cut", "auto",
@@ -306,6 +308,11 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     }
     else if (key == "wall_layers") s.wall_layers = integer(k++, "wall_layers");
     else if (key == "free_surface") s.free_surface_ratio = number(k++, "free_surface");
+    else if (key == "unsaturated") {
+      s.unsaturated_ratio = number(k++, "unsaturated");
+      if (!(s.unsaturated_ratio >= 0.0 && s.unsaturated_ratio < 1.0))
+        fail("keyword 'unsaturated' expects 0 <= ratio < 1 (of eps rho_f)");
+    }
     else if (key == "pressure_gradient") {
       const std::string w = word(k++, "pressure_gradient");
       if (w == "corrected") s.pressure_gradient = isph::GradientForm::corrected;
@@ -526,7 +533,10 @@ void FixIsphFluid::report_settings() {
       << "  periodic:" << (s.box.periodic[0] ? " x" : "") << (s.box.periodic[1] ? " y" : "")
       << (s.box.periodic[2] ? " z" : "") << "\n"
       << "  particles: " << fluid << " fluid, " << walls << " wall\n"
-      << "  free surface below " << s.free_surface_ratio << " of eps rho_f; pressure gradient "
+      << "  free surface below " << s.free_surface_ratio << " of eps rho_f";
+  if (s.unsaturated_ratio > 0.0)
+    out << " (in porous zones also below " << s.unsaturated_ratio << " next to the surface: unsaturated)";
+  out << "; pressure gradient "
       << (s.pressure_gradient == isph::GradientForm::corrected
               ? "corrected"
               : (s.pressure_gradient == isph::GradientForm::symmetric ? "symmetric" : "difference"))

@@ -835,6 +835,23 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // a particle below the ratio is a free-surface particle only if nothing covers it on the side of
 // its outward normal (covered_outward, Marrone et al. 2010): the top row of a surface in a
 // porous zone is, the stretched band is not (nor, in 2-d, the row under the top row).
+// With the keyword unsaturated (off by default; cases/dambreak_porous sets 0.8), water below
+// unsaturated_ratio of eps rho_f is a free-surface particle there even when covered, if a
+// free-surface particle is among its neighbours (mark_unsaturated): a seepage
+// front that runs into a bed ahead of the saturated water leaves it sparse in the pores (0.7-0.8
+// of eps rho_f; a lattice surface row's density is ~0.6, the row below ~0.9), reached by the
+// pore air at p = 0. Kept interior, such a particle is a PPE row with a cut-off support (where,
+// we read it, Eq. (29)'s 2 p_i grad C pushes it by its own pressure): in the Liu porous dam
+// break at r0 = 0.892 cm a particle at 0.74-0.79 of eps rho_f inside the dam, covered, saw its
+// divergence source flip sign and double every step from step 305 (-1.7e4 ... +8.9e5) until it
+// was thrown (session 15; 6 of 11 draws at dt x 0.90-1.10 finished before, 8 with this rule).
+// Sparse water with no surface particle near is left to the PPE: in a saturated column that a
+// bed leaves faster than the water follows (the porosity's rate is not in the PPE source), it
+// is sparse with no air to reach it (the piped bed of tests/stability: the water's volume dips
+// 6.1 % without this rule, 9.1 % with it and no neighbour condition, 8.8 % as built: the
+// density test alone already flags layers of that column). Not the default: in the breakwater's
+// stage 3 (scripts/run) it held the piping off, one sphere piped by 1.0 s (first at 0.916 s)
+// against 1483 from 0.504 s without it, which is not understood yet.
 //
 // A particle with fewer water neighbours than a quarter of a full lattice's neighbours is a
 // free-surface particle too, whatever its density short of compressed (see compressed()): in a
@@ -882,6 +899,7 @@ void FluidSolver::detect_free_surface() {
   const std::uint32_t fewest = static_cast<std::uint32_t>(lattice_neighbours_ / 4);
   const bool variable = variable_smoothing();
   const Neighbourhood nb = neighbourhood();
+  unsaturated_.assign(n, 0);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) { particles_.free_surface[i] = 0; continue; }
@@ -900,9 +918,11 @@ void FluidSolver::detect_free_surface() {
     if (surface && particles_.porosity[i] < 1.0) {
       const double h = variable ? smoothing_[i] : settings_.h();
       surface = !covered_outward(nb, i, h, [&](std::size_t j) { return nb.mass(i, j) / operator_density(j); });
+      unsaturated_[i] = !surface && particles_.apparent_density[i] < settings_.unsaturated_ratio * target;
     }
     particles_.free_surface[i] = surface || (count < fewest && !compressed(i));
   }
+  if (porous() && settings_.unsaturated_ratio > 0.0) mark_unsaturated(); // collective in decomposed runs
   // Interior water (not compressed) in a cluster of fewer than half a kernel's worth of
   // particles (a lone particle skating along a wall into a corner or up a wall, where the wall
   // fills its support; a few particles at the tip of a front entering a porous zone) would be PPE rows coupled to each
@@ -931,6 +951,24 @@ void FluidSolver::detect_free_surface() {
     if (interior(i)) ++members[clusters.root(i)];
   for (std::size_t i = 0; i < n; ++i)
     if (interior(i) && members[clusters.root(i)] < smallest && !compressed(i)) surface[i] = 1;
+}
+
+// Sparse covered water in a porous zone (unsaturated_ flags it in detect_free_surface) next to
+// a free-surface particle is a free-surface particle too (see detect_free_surface). Read from
+// the flags before this pass, so that it does not spread from one sparse particle to the next.
+void FluidSolver::mark_unsaturated() {
+  const std::size_t n = owned();
+  auto &surface = particles_.free_surface;
+  if (decomposition_) decomposition_->update_ghosts(surface);
+  std::vector<std::size_t> open;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!unsaturated_[i] || surface[i]) continue;
+    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+      const auto j = neighbours_[k];
+      if (particles_.kind[j] == Kind::fluid && surface[j]) { open.push_back(i); break; }
+    }
+  }
+  for (const std::size_t i : open) surface[i] = 1;
 }
 
 // Decomposed runs: the small interior clusters of detect_free_surface() as the connected
@@ -1443,7 +1481,8 @@ void FluidSolver::correct(double dt) {
       //   walls fill the support). With closest_approach 0.5 it kept every draw of that case
       //   below 2.1 sqrt(2 g H), but the tongue, no longer thrown, is stopped in one step: a
       //   one-step pressure spike at the end-wall sensor of 19-53 rho g H at the first impact
-      //   (README, "Robustness under the time step"); not the default.
+      //   (README, "Robustness under the time step"); not the default. (These figures were
+      //   measured before compressed water was kept off the free surface, session 14.)
       // Where the correction is ill-conditioned (jets, droplets) Eq. (29) is kept.
       Vec3 corrected;
       if (correct_everywhere) {
@@ -1520,7 +1559,9 @@ Vec3 FluidSolver::reflect_at_box_walls(Vec3 r, Vec3 &v) {
 // particle-steps, half of them by less than 0.0007 r0 (pairs just inside 0.5 r0 in the mixing
 // after the impact). Off by
 // default: at the violent impact's coarse spacing it moved the draws' failures rather than
-// removing them (README, "Robustness under the time step"). The count is reported.
+// removing them (README, "Robustness under the time step"). The count is reported. (Measured
+// before compressed water was kept off the free surface, session 14, which alone lets that
+// H/r0 = 60 run pass.)
 void FluidSolver::keep_pairs_apart() {
   const auto &s = settings_;
   const double closest = s.closest_approach * s.spacing;
@@ -1535,7 +1576,8 @@ void FluidSolver::keep_pairs_apart() {
     decomposition_->update_ghosts(v);
   }
   shift_.assign(n, Vec3());
-  std::vector<Vec3> kick(n);
+  auto &kick = pair_kick_;
+  kick.assign(n, Vec3());
   long moved = 0;
 #pragma omp parallel for schedule(static) reduction(+ : moved)
   for (std::size_t i = 0; i < n; ++i) {
@@ -2151,11 +2193,16 @@ StepReport FluidSolver::step(double dt) {
   correct(dt);
   if (settings_.shifting > 0.0) shift(dt);
   times_.corrector += seconds_since(t0);
-  // The safeguards' counts since the start, over all ranks.
-  report.wall_reflections = decomposition_ ? static_cast<long>(decomposition_->sum(static_cast<long long>(wall_reflections_)))
-                                           : wall_reflections_;
-  report.set_apart = decomposition_ ? static_cast<long>(decomposition_->sum(static_cast<long long>(set_apart_)))
-                                    : set_apart_;
+  // The safeguards' counts since the start, over all ranks (one reduction for both; exact in
+  // doubles below 2^53).
+  report.wall_reflections = wall_reflections_;
+  report.set_apart = set_apart_;
+  if (decomposition_) {
+    std::vector<double> counts{static_cast<double>(wall_reflections_), static_cast<double>(set_apart_)};
+    decomposition_->sum(counts);
+    report.wall_reflections = static_cast<long>(counts[0]);
+    report.set_apart = static_cast<long>(counts[1]);
+  }
 
   // 8. Checks (collective in decomposed runs: every rank stops with the same message) and limits.
   std::string failure;

@@ -133,7 +133,7 @@ def test_bed_of_piped_spheres_driven_up(piped_bed):
     assert imbalance < 1e-10            # ... with the pairwise exchange still balanced
 
 
-@pytest.mark.xfail(strict=True, reason="the water's apparent volume dips by 4.7 % while the bed "
+@pytest.mark.xfail(strict=True, reason="the water's apparent volume dips by 6.1 % while the bed "
                    "moves at ~60 cm/s (it recovers to -0.2 % at rest): the PPE source has no "
                    "d(eps)/dt (Eq. (3) assumes the porosity steady within a step); adding it "
                    "explicitly (from the grains' velocities) makes the coupling unstable by the "

@@ -276,6 +276,7 @@ private:
   void build_neighbours();
   void compute_density();
   void detect_free_surface();
+  void mark_unsaturated();
   void mark_small_clusters_across_ranks(std::size_t smallest);
   std::vector<std::int64_t> clusters_linked(const std::vector<std::int64_t> &key) const;
   void predict(double dt);
@@ -340,7 +341,7 @@ private:
   long steps_ = 0;
 
   // Work arrays of one step.
-  std::vector<Vec3> predicted_velocity_, shift_;
+  std::vector<Vec3> predicted_velocity_, shift_, pair_kick_;
   std::vector<double> beta_;
   std::vector<Vec3> wall_velocity_;    // no-slip velocity of wall particles in the viscous terms
   std::vector<double> eddy_viscosity_; // nu_T of Eq. (5) (Smagorinsky), when turbulence is on
@@ -381,6 +382,7 @@ private:
   std::vector<double> piezo_head_;
   std::vector<Vec3> hydraulic_gradient_;
   std::vector<std::uint8_t> active_; // fluid flags handed to the neighbour search
+  std::vector<std::uint8_t> unsaturated_; // sparse covered water in a porous zone (detect_free_surface)
   std::vector<int> ppe_row_; // PPE row of each particle, -1 for none
   std::vector<std::size_t> ppe_particle_;
   std::vector<std::vector<int>> floating_; // PPE rows of each group with no free surface

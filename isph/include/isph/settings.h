@@ -68,6 +68,10 @@ struct FluidSettings {
   // Open water above this fraction of rho_f is compressed: never a free-surface particle by the
   // neighbour count or the cluster size (FluidSolver::compressed).
   double compressed_ratio = 1.05;
+  // Water in a porous zone below this fraction of eps rho_f with a free-surface neighbour is an
+  // unsaturated seepage front: a free-surface particle whether or not water covers it
+  // (FluidSolver::detect_free_surface); 0: off (the default; keyword unsaturated).
+  double unsaturated_ratio = 0.0;
   GradientForm pressure_gradient = GradientForm::corrected;
   // With the corrected form: where the correction applies (FluidSolver::correct explains both).
   GradientCorrection gradient_correction = GradientCorrection::automatic;
