@@ -899,7 +899,8 @@ void FluidSolver::detect_free_surface() {
   const std::uint32_t fewest = static_cast<std::uint32_t>(lattice_neighbours_ / 4);
   const bool variable = variable_smoothing();
   const Neighbourhood nb = neighbourhood();
-  unsaturated_.assign(n, 0);
+  const bool unsaturated = settings_.unsaturated_ratio > 0.0 && porous();
+  if (unsaturated) unsaturated_.assign(n, 0); // read by mark_unsaturated only
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) { particles_.free_surface[i] = 0; continue; }
@@ -918,11 +919,12 @@ void FluidSolver::detect_free_surface() {
     if (surface && particles_.porosity[i] < 1.0) {
       const double h = variable ? smoothing_[i] : settings_.h();
       surface = !covered_outward(nb, i, h, [&](std::size_t j) { return nb.mass(i, j) / operator_density(j); });
-      unsaturated_[i] = !surface && particles_.apparent_density[i] < settings_.unsaturated_ratio * target;
+      if (unsaturated)
+        unsaturated_[i] = !surface && particles_.apparent_density[i] < settings_.unsaturated_ratio * target;
     }
     particles_.free_surface[i] = surface || (count < fewest && !compressed(i));
   }
-  if (porous() && settings_.unsaturated_ratio > 0.0) mark_unsaturated(); // collective in decomposed runs
+  if (unsaturated) mark_unsaturated(); // collective in decomposed runs
   // Interior water (not compressed) in a cluster of fewer than half a kernel's worth of
   // particles (a lone particle skating along a wall into a corner or up a wall, where the wall
   // fills its support; a few particles at the tip of a front entering a porous zone) would be PPE rows coupled to each
