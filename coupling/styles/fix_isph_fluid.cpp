@@ -890,9 +890,9 @@ void FixIsphFluid::post_run() {
   const auto &e = solver_->effect_runs();
   std::snprintf(line, sizeof line,
                 "fix isph/fluid effects run: porosity %ld, resistance %ld, piezo_head %ld, grains %ld, "
-                "moving_walls %ld, turbulence %ld, level_control %ld\n",
-                e.porosity, e.resistance, e.piezo_head, e.grains, e.moving_walls, e.turbulence,
-                e.level_control);
+                "porosity_rate %ld, moving_walls %ld, turbulence %ld, level_control %ld\n",
+                e.porosity, e.resistance, e.piezo_head, e.grains, e.porosity_rate, e.moving_walls,
+                e.turbulence, e.level_control);
   utils_print(line);
   // The position update's safeguards (FluidSolver::reflect_at_box_walls, keep_off_moving_walls,
   // keep_pairs_apart): how often the scheme alone did not keep the water in place.

@@ -46,6 +46,8 @@ const std::vector<FixIsphPorous::KeywordDoc> &FixIsphPorous::keyword_table() {
        "floor of the porosity at water particles and grains (the paper uses 0.493)"},
       {"solid_scale", "value", "1",
        "factor c on the grains' solid fraction, eps = 1 - c sum V_s W (Eq. 32); (0, 1]"},
+      {"porosity_rate", "off|implicit", "off",
+       "d(eps)/dt of the moving grains in the PPE source (Eq. (3) assumes it 0), their response implicit"},
   };
   return table;
 }
@@ -80,6 +82,11 @@ FixIsphPorous::FixIsphPorous(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
       else fail("keyword 'exchange' expects pairwise|paper, got '" + mode + "'");
     } else if (key == "porosity_min") {
       options_.porosity_floor = number("in [0, 1)", [](double x) { return x >= 0.0 && x < 1.0; });
+    } else if (key == "porosity_rate") {
+      const std::string mode = value();
+      if (mode == "implicit") options_.porosity_rate = true;
+      else if (mode == "off") options_.porosity_rate = false;
+      else fail("keyword 'porosity_rate' expects off|implicit, got '" + mode + "'");
     } else if (key == "solid_scale") {
       options_.solid_scale = number("in (0, 1]", [](double x) { return x > 0.0 && x <= 1.0; });
     } else {
@@ -136,12 +143,21 @@ void FixIsphPorous::setup(int vflag) {
 }
 
 void FixIsphPorous::before_fluid_step(isph::FluidSolver &solver) {
-  const GroupAtoms atoms = gather_group(lmp, groupbit);
+  // With porosity_rate the fluid needs the mass of each grain the water's force accelerates: a
+  // grain in the group of a time-integrating fix other than fix move (which prescribes the
+  // motion); 0 for the others (a frozen mound, a carried bed).
+  int moved = 0;
+  if (options_.porosity_rate)
+    for (int f = 0; f < modify->nfix; ++f)
+      if (modify->fix[f]->time_integrate && std::strcmp(modify->fix[f]->style, "move") != 0)
+        moved |= modify->fix[f]->groupbit;
+  const GroupAtoms atoms = gather_group(lmp, groupbit, moved);
   isph::SolidPhase grains;
   for (std::size_t k = 0; k < atoms.size(); ++k) {
-    const double r = atoms.radius[k];
-    grains.add(atoms.position[k], 4.0 / 3.0 * pi * r * r * r, 2.0 * r);
+    const double r = atoms.radius[k], volume = 4.0 / 3.0 * pi * r * r * r;
+    grains.add(atoms.position[k], volume, 2.0 * r);
     grains.velocity.back() = atoms.velocity[k];
+    if (atoms.in_subgroup[k]) grains.mass.back() = atoms.density[k] * volume;
   }
   solver.set_grains(std::move(grains), options_);
   grain_of_tag_ = atoms.index_of_tag;
@@ -275,6 +291,7 @@ std::string FixIsphPorous::effect() const {
                      (options_.exchange == isph::GrainExchange::pairwise ? "pairwise" : "paper") + ")";
   if (options_.porosity_floor > 0.0) line += ", porosity floor " + std::to_string(options_.porosity_floor);
   if (options_.solid_scale != 1.0) line += ", solid scale " + std::to_string(options_.solid_scale);
+  if (options_.porosity_rate) line += ", porosity rate d(eps)/dt in the PPE (grains' response implicit)";
   if (fluid_) { // the resistance's coefficients are the fluid's (Eq. (7)-(8) in Eq. (9))
     const auto &s = fluid_->solver().settings();
     char coefficients[64];

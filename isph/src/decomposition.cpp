@@ -520,6 +520,17 @@ std::vector<std::int64_t> Decomposition::union_over_ranks(std::vector<std::int64
   return result;
 }
 
+std::vector<double> Decomposition::gather(const std::vector<double> &mine) const {
+  const CommunicationTimer timer(communication_seconds_);
+  int count = static_cast<int>(mine.size());
+  std::vector<int> counts(size_), offsets(size_ + 1, 0);
+  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, comm_);
+  for (int r = 0; r < size_; ++r) offsets[r + 1] = offsets[r] + counts[r];
+  std::vector<double> all(static_cast<std::size_t>(offsets[size_]));
+  MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE, comm_);
+  return all;
+}
+
 void Decomposition::sum(std::vector<double> &values) const {
   const CommunicationTimer timer(communication_seconds_);
   MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE,

@@ -309,6 +309,12 @@ void FluidSolver::set_grains(SolidPhase grains, const GrainOptions &options) {
     throw std::invalid_argument("isph: grains: porosity floor must be in [0, 1)");
   if (!(options.solid_scale > 0.0 && options.solid_scale <= 1.0))
     throw std::invalid_argument("isph: grains: solid scale must be in (0, 1]");
+  if (grains.mass.empty()) grains.mass.assign(n, 0.0);
+  if (grains.mass.size() != n)
+    throw std::invalid_argument("isph: grains: masses and positions differ in count");
+  for (double m : grains.mass)
+    if (!(m >= 0.0 && std::isfinite(m)))
+      throw std::invalid_argument("isph: grains: every grain's mass must be finite and >= 0");
   grains_ = std::move(grains);
   grain_options_ = options;
   solids_.position.resize(zone_points_);
@@ -441,11 +447,13 @@ void FluidSolver::compute_porosity() {
   // their ghosts (the walls' average reads ghost water; the later sums read the medium there).
   const std::size_t n = owned();
   const bool grains = has_grains();
+  const bool rate = grains && grain_options_.porosity_rate;
   if (grains) {
     solid_weight_.assign(n, 0.0);
     solid_velocity_.assign(n, Vec3());
     packing_porosity_.assign(n, 1.0);
   }
+  if (rate) floored_.assign(n, 0);
   const double floor = std::max(s.porosity_min, grains ? grain_options_.porosity_floor : 0.0);
   const double scale = grains ? grain_options_.solid_scale : 1.0;
   const Neighbourhood nb = neighbourhood();
@@ -469,12 +477,14 @@ void FluidSolver::compute_porosity() {
       wall += particles_.mass[j] / s.density * nb.W(i, j, norm(nb.r_ij(i, j)));
     }
     const double open = std::max(1.0 - wall, 1e-6);
-    particles_.porosity[i] = std::clamp(1.0 - packed / open, floor, 1.0);
+    const double unfloored = 1.0 - packed / open;
+    particles_.porosity[i] = std::clamp(unfloored, floor, 1.0);
+    if (rate) floored_[i] = unfloored <= floor; // the grains' motion does not change eps_i
     particles_.grain_diameter[i] = solid > 0.0 ? diameter / solid : 0.0;
     if (grains) {
       solid_weight_[i] = solid;
       solid_velocity_[i] = solid > 0.0 ? velocity / solid : Vec3();
-      packing_porosity_[i] = std::clamp(1.0 - packed / open, 0.0, 1.0);
+      packing_porosity_[i] = std::clamp(unfloored, 0.0, 1.0);
     }
   }
   if (decomposition_) decomposition_->update_ghosts(particles_.porosity, particles_.grain_diameter);
@@ -846,9 +856,9 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // divergence source flip sign and double every step from step 305 (-1.7e4 ... +8.9e5) until it
 // was thrown (session 15; 6 of 11 draws at dt x 0.90-1.10 finished before, 8 with this rule).
 // Sparse water with no surface particle near is left to the PPE: in a saturated column that a
-// bed leaves faster than the water follows (the porosity's rate is not in the PPE source), it
-// is sparse with no air to reach it (the piped bed of tests/stability: the water's volume dips
-// 6.1 % without this rule, 9.1 % with it and no neighbour condition, 8.8 % as built: the
+// bed leaves faster than the water follows (without porosity_rate, the porosity's rate is not
+// in the PPE source), it is sparse with no air to reach it (the piped bed of tests/stability
+// without porosity_rate: the water's volume dips 6.1 % without this rule, 9.1 % with it and no neighbour condition, 8.8 % as built: the
 // density test alone already flags layers of that column). Not the default: in the breakwater's
 // stage 3 (scripts/run) it held the piping off, one sphere piped by 1.0 s (first at 0.916 s)
 // against 1483 from 0.504 s without it, which is not understood yet.
@@ -1262,6 +1272,14 @@ void FluidSolver::assemble_ppe(double dt) {
   ppe_solution_.resize(rows);
 
   const auto apparent = [&](std::size_t j) { return porosity[j] * rho; };
+  // The moving grains' porosity rate (add_porosity_rate): the solid flux (1 - eps_j) v_sj.
+  const bool mixture = has_grains() && grain_options_.porosity_rate;
+  if (mixture) {
+    solid_flux_.assign(n, Vec3());
+    for (std::size_t j = 0; j < owned(); ++j)
+      if (kind[j] == Kind::fluid) solid_flux_[j] = solid_velocity_[j] * (1.0 - porosity[j]);
+    if (decomposition_) decomposition_->update_ghosts(solid_flux_);
+  }
 #pragma omp parallel for schedule(static)
   for (int r = 0; r < rows; ++r) {
     const std::size_t i = ppe_particle_[r];
@@ -1277,7 +1295,7 @@ void FluidSolver::assemble_ppe(double dt) {
     // A moving wall's velocity enters through the Neumann term (its value is v*_i here); a
     // fixed wall's is its own plus the body force it does not feel.
     const Vec3 v_i = predicted_velocity_[i];
-    double div = 0.0;
+    double div = 0.0, div_solid = 0.0; // the water's, the solids' flux (add_porosity_rate)
     // The known wall terms, subtracted from the source in the neighbours' order once the
     // divergence is complete (the order of the two-pass assembly, to the last bit).
     static thread_local std::vector<double> wall_terms;
@@ -1296,6 +1314,7 @@ void FluidSolver::assemble_ppe(double dt) {
       else if (is_wall(kind[j]))
         v_j = particles_.velocity[j] + (body - particles_.acceleration[j]) * (dt / beta_i);
       div += volume_j * dot(v_j - v_i, rij * factor);
+      if (mixture && kind[j] == Kind::fluid) div_solid += volume_j * dot(solid_flux_[j] - solid_flux_[i], rij * factor);
       if (is_wall(kind[j])) {
         // Known wall term: c (p_w - p_i) with the hydrostatic extension.
         wall_terms.push_back(laplacian / beta_i * wall_extension(i, j, rij, dt));
@@ -1315,6 +1334,7 @@ void FluidSolver::assemble_ppe(double dt) {
     // where beta jumps (open water on a porous layer) it is the mean that makes still water, with
     // v* = g dt / beta on both sides, an exact discrete solution. Eq. (31) as written (K = 1,
     // source times beta_i) is not: it drives spurious flow at the interface.
+    if (mixture && !floored_[i]) div += div_solid;
     double source = rho / dt * div +
                     s.gamma * (rho_hat_i - particles_.apparent_density[i]) / (dt * dt);
     for (const double term : wall_terms) source -= term;
@@ -1323,6 +1343,7 @@ void FluidSolver::assemble_ppe(double dt) {
     ppe_rhs_[r] = -source * row_volume;
     ppe_solution_[r] = particles_.pressure[i]; // warm start
   }
+  if (mixture) add_porosity_rate();
   remove_floating_means(ppe_rhs_);
   if (decomposition_) { // the owned rows with global columns
     auto &D = distributed_matrix_;
@@ -1333,7 +1354,168 @@ void FluidSolver::assemble_ppe(double dt) {
     D.column.resize(A.column.size());
     for (std::size_t k = 0; k < A.column.size(); ++k) D.column[k] = ppe_global_[A.column[k]];
     D.value = A.value;
+    if (mixture) merge_rate_entries(ppe_first_row_, D.row_start, D.column, D.value);
+  } else if (mixture) {
+    merge_rate_entries(0, A.row_start, A.column, A.value);
   }
+}
+
+// The porosity's rate of moving grains (GrainOptions::porosity_rate). The paper's Eq. (3),
+// div(v_D) = 0, holds where the porosity is steady; with moving grains the water's continuity
+// is d(eps)/dt + div(v_D) = 0 (Eq. (2) at a fixed point, rho_hat = eps rho_f), and with the
+// solids' own, d(1 - eps)/dt + div((1 - eps) v_s) = 0, it is the mixture's:
+//     div(v_D + (1 - eps) v_s) = 0.
+// assemble_ppe takes the solid flux S_j = (1 - eps_j) v_sj (eps_j of Eq. (32) as the water sees
+// it; v_sj its V_s W-weighted solid velocity, solid_flux_) through the same SPH divergence as
+// the water's predicted velocity: water that moves with the grains then makes no source at all,
+// whatever the kernel sums at a bed's edge (rows whose eps_i the porosity floor holds get none:
+// there the water does not see the grains move; walls add no solid flux). Taken with the grains'
+// velocities at the step's start alone, this makes the coupling unstable: the pressure that moves
+// the displaced water aside acts back on the grains within the next DEM sub-steps, and a light
+// bed (rho_s 1.1; the water it must move outweighs it) reversed its velocity every fluid step,
+// growing x2 a step. So the grains' response to the new pressure enters the PPE here. Over the
+// step a grain's velocity becomes v_k + dt / m_k (F_k(p) - F_k(p^n)); to first order the rate of
+// eps_i it adds is sum_k g_ik . dt (F_k(p) - F_k(p^n)) / m_k with the kernel form of Eq. (32),
+//     g_ik = d eps_i / d v_k = (1 - eps_i) / sum_k' V_sk' W_ik' V_sk (-W'(r)/r) (x_k - x_i)
+// (the same rate as the divergence of S to first order, on one support instead of two; used for
+// the whole rate, it left the water of a bed carried at 5 cm/s a gap above the bed's top that
+// grew until a layer there was taken for a free surface), and the pressure force
+// on the grain the adjoint of the rate, F_k(p) = sum_i V_i p_i g_ik ~ -V_sk grad p (the pressure's
+// work on the grains is sum_i V_i p_i d eps_i/dt); p^n is the last step's pressure (the warm
+// start). Row i of the PPE (times V_i) then gains the Schur-complement term
+//     rho sum_k V_i V_j g_ik . g_jk / m_k p_j,
+// symmetric positive semi-definite (the matrix stays SPD; its pattern grows to the rows two
+// supports apart), and its right-hand side V_i rho sum_k g_ik . F_k(p^n) / m_k. The response is
+// free: contacts, drag and the buoyancy's kernel average are left out of it (they are in the
+// velocity the next step starts from). A grain with m_k = 0 moves as it is told (a frozen
+// mound: at rest; fix move: at its prescribed velocity) and adds no term here.
+void FluidSolver::add_porosity_rate() {
+  ++effect_runs_.porosity_rate;
+  const double rho = settings_.density;
+  auto &A = ppe_matrix_;
+  const int rows = A.rows;
+  const bool variable = variable_smoothing();
+  rate_rows_.resize(grains_.size());
+  for (auto &list : rate_rows_) list.clear();
+  std::vector<double> volume(rows);
+  for (int r = 0; r < rows; ++r) {
+    const std::size_t i = ppe_particle_[r];
+    volume[r] = particles_.mass[i] / operator_density(i);
+    if (floored_[i] || !(solid_weight_[i] > 0.0)) continue;
+    const double scale = (1.0 - particles_.porosity[i]) / solid_weight_[i];
+    solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &x) {
+      if (k < zone_points_) return;
+      const std::size_t g = k - zone_points_;
+      if (!(grains_.mass[g] > 0.0)) return;
+      const double r_ik = norm(x);
+      const double f = variable ? kernel_.gradient_factor(r_ik, smoothing_[i]) : kernel_.gradient_factor(r_ik);
+      const double w = solids_.volume[k] * own_W(i, r_ik);
+      if (f != 0.0) rate_rows_[g].push_back({r, x * (scale * solids_.volume[k] * f), w});
+    });
+  }
+  // Per grain, over all ranks: sum_i V_i g_ik and sum_i V_i V_sk W_ik (the correction below),
+  // then F_k(p^n).
+  const std::size_t G = rate_rows_.size();
+  std::vector<double> sums(4 * G, 0.0);
+  for (std::size_t g = 0; g < G; ++g)
+    for (const auto &e : rate_rows_[g]) {
+      for (int a = 0; a < 3; ++a) sums[4 * g + a] += e.rate[a] * volume[e.row];
+      sums[4 * g + 3] += e.weight * volume[e.row];
+    }
+  if (decomposition_) decomposition_->sum(sums);
+  std::vector<Vec3> force(G);
+  for (std::size_t g = 0; g < G; ++g) {
+    // sum_i V_i g_ik = 0, made exact: a grain's motion moves the porosity, it does not change
+    // the pores' total volume (and a uniform pressure pushes no grain, so the constant stays the
+    // null vector of a closed volume's PPE). The remainder of the disordered sum is taken off
+    // in proportion to V_i V_sk W_ik.
+    const double weight = sums[4 * g + 3];
+    const Vec3 sum(sums[4 * g], sums[4 * g + 1], sums[4 * g + 2]);
+    for (auto &e : rate_rows_[g]) {
+      if (weight > 0.0) e.rate -= sum * (e.weight / weight);
+      force[g] += e.rate * (volume[e.row] * ppe_solution_[e.row]);
+    }
+  }
+  if (decomposition_) decomposition_->sum(force);
+  // Each grain's entries on all ranks, (global row, V_i g_ik): decomposed, gathered in rank order.
+  const auto global_row = [&](int r) -> std::int64_t { return decomposition_ ? ppe_global_[r] : r; };
+  std::vector<std::vector<std::pair<std::int64_t, Vec3>>> everywhere(G);
+  if (decomposition_) {
+    std::vector<double> mine;
+    for (std::size_t g = 0; g < G; ++g)
+      for (const auto &e : rate_rows_[g]) {
+        const Vec3 v = e.rate * volume[e.row];
+        mine.insert(mine.end(), {static_cast<double>(g), static_cast<double>(global_row(e.row)), v.x, v.y, v.z});
+      }
+    const std::vector<double> all = decomposition_->gather(mine);
+    for (std::size_t k = 0; k + 4 < all.size(); k += 5)
+      everywhere[static_cast<std::size_t>(all[k])].emplace_back(static_cast<std::int64_t>(all[k + 1]),
+                                                               Vec3(all[k + 2], all[k + 3], all[k + 4]));
+  } else {
+    for (std::size_t g = 0; g < G; ++g)
+      for (const auto &e : rate_rows_[g]) everywhere[g].emplace_back(e.row, e.rate * volume[e.row]);
+  }
+  rate_entries_.resize(rows);
+  for (auto &entries : rate_entries_) entries.clear();
+  for (std::size_t g = 0; g < G; ++g) {
+    if (rate_rows_[g].empty()) continue;
+    const double response = rho / grains_.mass[g];
+    for (const auto &a : rate_rows_[g]) {
+      const double scale = response * volume[a.row];
+      ppe_rhs_[a.row] += scale * dot(a.rate, force[g]);
+      for (const auto &[column, b] : everywhere[g]) rate_entries_[a.row].emplace_back(column, scale * dot(a.rate, b));
+    }
+  }
+}
+
+// The Schur-complement entries of add_porosity_rate added into the PPE's rows (columns global
+// rows; serial runs: local = global). Entries in a column the row has are summed into it, the
+// others appended; the diagonal stays first.
+template <class Column>
+void FluidSolver::merge_rate_entries(std::int64_t first_row, std::vector<int> &row_start,
+                                     std::vector<Column> &column, std::vector<double> &value) const {
+  const int rows = static_cast<int>(row_start.size()) - 1;
+  // Marker indices of the columns met: the own rows' directly, the others' (decomposed: other
+  // ranks' rows) compacted after them.
+  std::unordered_map<std::int64_t, int> compact;
+  const auto index = [&](std::int64_t c) {
+    if (c >= first_row && c < first_row + rows) return static_cast<int>(c - first_row);
+    return rows + compact.emplace(c, static_cast<int>(compact.size())).first->second;
+  };
+  std::vector<int> start(rows + 1, 0);
+  std::vector<Column> merged_column;
+  std::vector<double> merged_value;
+  merged_column.reserve(column.size());
+  merged_value.reserve(value.size());
+  std::vector<int> at(rows, -1);
+  for (int r = 0; r < rows; ++r) {
+    start[r] = static_cast<int>(merged_column.size());
+    const auto place = [&](std::int64_t c) -> int & {
+      const int k = index(c);
+      if (k >= static_cast<int>(at.size())) at.resize(2 * k + 64, -1);
+      return at[k];
+    };
+    for (int k = row_start[r]; k < row_start[r + 1]; ++k) {
+      place(column[k]) = static_cast<int>(merged_column.size());
+      merged_column.push_back(column[k]);
+      merged_value.push_back(value[k]);
+    }
+    for (const auto &[c, v] : rate_entries_[r]) {
+      int &slot = place(c);
+      if (slot < 0) {
+        slot = static_cast<int>(merged_column.size());
+        merged_column.push_back(static_cast<Column>(c));
+        merged_value.push_back(v);
+      } else {
+        merged_value[slot] += v;
+      }
+    }
+    for (int k = start[r]; k < static_cast<int>(merged_column.size()); ++k) place(merged_column[k]) = -1;
+  }
+  start[rows] = static_cast<int>(merged_column.size());
+  row_start = std::move(start);
+  column = std::move(merged_column);
+  value = std::move(merged_value);
 }
 
 // Decomposed runs: global rows for the owned unknowns (Decomposition::number_rows), local

@@ -32,10 +32,11 @@ def run_scene(isphdem, tmp_path, coupling, fluid=FLUID, communicate=CUTOFF, np=1
 
 @pytest.mark.parametrize("coupling, fluid, np, message", [
     ("fix c all isph/porous", "", 1, "fix isph/porous: needs a fix isph/fluid defined before the run"),
-    ("fix c all isph/porous colour blue", FLUID, 1, "unknown keyword 'colour' (known: fluid exchange porosity_min solid_scale)"),
+    ("fix c all isph/porous colour blue", FLUID, 1, "unknown keyword 'colour' (known: fluid exchange porosity_min solid_scale porosity_rate)"),
     ("fix c all isph/porous exchange fast", FLUID, 1, "keyword 'exchange' expects pairwise|paper, got 'fast'"),
     ("fix c all isph/porous porosity_min 1.5", FLUID, 1, "keyword 'porosity_min' expects a number in [0, 1)"),
     ("fix c all isph/porous solid_scale 0", FLUID, 1, "keyword 'solid_scale' expects a number in (0, 1], got '0'"),
+    ("fix c all isph/porous porosity_rate yes", FLUID, 1, "keyword 'porosity_rate' expects off|implicit, got 'yes'"),
     ("fix c all isph/porous fluid other", FLUID, 1, "no fix isph/fluid with ID 'other'"),
     ("fix c all isph/wall", "", 1, "fix isph/wall: needs a fix isph/fluid defined before the run"),
     ("fix c all isph/wall size 2", FLUID, 1, "fix isph/wall: unknown keyword 'size'"),
@@ -136,7 +137,8 @@ def test_ppe_iterations_across_ranks(isphdem, tmp_path):
             assert fewer_blocks - 1 <= counts["isph-ssor", np][i] <= jacobi + 1, (np, i, counts)
 
 
-def test_fluidised_bed_agrees_on_one_two_and_four_ranks(isphdem, tmp_path):
+@pytest.mark.parametrize("porosity_rate", ["off", "implicit"])
+def test_fluidised_bed_agrees_on_one_two_and_four_ranks(isphdem, tmp_path, porosity_rate):
     # The coupled fluidised bed (cases/fluidised_bed: 288 DEM spheres, 1152 water particles, a
     # column periodic along x, y and z) driven at i0 = 0.9, which lifts the bed onto its ceiling,
     # for 200 fluid steps (4000 DEM steps) on 1, 2 and 4 ranks. LIGGGHTS cuts the column along z
@@ -147,6 +149,8 @@ def test_fluidised_bed_agrees_on_one_two_and_four_ranks(isphdem, tmp_path):
     # rho g Lz is that bound with a margin of 1000, and 1e-3 r0 in the positions bounds the drift
     # over 200 steps as in tests/unit/isph_mpi/test_fluid_decomposed.cpp; the DEM columns (bed
     # height and speed, the contact force on the ceiling, the drag) within 1e-6 of their scale.
+    # With porosity_rate implicit the grains' Schur-complement rows reach rows on other ranks
+    # beyond the ghost layer (gathered every step).
     case = ROOT / "cases" / "fluidised_bed" / "in.fluidised_bed"
     r0, rho_g_Lz = 0.5, 1.0 * 981.0 * 16.0
     tables, outputs = {}, {}
@@ -155,7 +159,7 @@ def test_fluidised_bed_agrees_on_one_two_and_four_ranks(isphdem, tmp_path):
         cwd.mkdir()
         run_script(isphdem, case, cwd, np=np, variables={
             "inputs": ROOT / "liggghts_inputs", "i0": 0.9, "t_end": 0.2, "output_every": 200,
-            "out": "out"})
+            "out": "out", "porosity_rate": porosity_rate})
         log = (cwd / "log.run").read_text(errors="replace")
         if np > 1:
             assert f"parallel: fluid decomposed over {np} ranks" in log, log[-3000:]

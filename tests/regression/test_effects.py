@@ -7,7 +7,8 @@ import pytest
 
 from conftest import ROOT, run_script
 
-EFFECTS = ("porosity", "resistance", "piezo_head", "grains", "moving_walls", "turbulence", "level_control")
+EFFECTS = ("porosity", "resistance", "piezo_head", "grains", "porosity_rate", "moving_walls", "turbulence",
+           "level_control")
 
 # case, short variables, the effects the scene names
 SCENES = [
@@ -15,6 +16,8 @@ SCENES = [
     ("smagorinsky_channel", {"t_end": 0.0005}, {"turbulence"}),
     ("porous_channel", {"t_end": 0.006}, {"porosity", "resistance", "piezo_head"}),
     ("settling", {"t_end": 0.003}, {"porosity", "resistance", "piezo_head", "grains"}),
+    ("fluidised_bed", {"t_end": 0.003, "inputs": ROOT / "liggghts_inputs", "porosity_rate": "implicit"},
+     {"porosity", "resistance", "piezo_head", "grains", "porosity_rate"}),
     ("floating_box", {"t_end": 0.003, "inputs": ROOT / "liggghts_inputs"}, {"moving_walls"}),
 ]
 

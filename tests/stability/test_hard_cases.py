@@ -3,9 +3,8 @@ no water particle out of the domain or through a wall, the water volume within 1
 bound) and speeds and pressures below stated physical bounds. The default suite runs each at a
 coarse spacing; --full at the finest the suite affords. Other hard cases live beside: the splash
 (test_splash.py), the 20 000-step still tank (test_still_tank_long.py), fine sand at a dt = 8.4
-(tests/validation/test_fine_sand.py). A heavy box dropped onto the impermeable floor is the open
-strict xfail of tests/validation/test_floating_box.py; dropped onto a rubble bed it is the caisson
-case here."""
+(tests/validation/test_fine_sand.py). A heavy box dropped onto the impermeable floor is
+tests/validation/test_floating_box.py; dropped onto a rubble bed it is the caisson case here."""
 import math
 import sys
 
@@ -107,11 +106,13 @@ def test_porosity_jump_with_fast_inflow(isphdem, tmp_path, r0, t_end):
 def piped_bed(isphdem_module, tmp_path_factory):
     """A bed of 288 spheres all at rho_min = 1.1 g/cm3 (what terzaghi/density leaves of piped
     spheres) under a hydraulic gradient of 0.3, 12 times the one that lifts it: it flies up the
-    periodic column at ~60 cm/s, hits the DEM ceiling 8 cm above and rests against it."""
+    periodic column at ~60 cm/s, hits the DEM ceiling 8 cm above and rests against it. With
+    Eq. (3)'s d(eps)/dt in the PPE (fix isph/porous porosity_rate implicit): without it the
+    water's apparent volume dipped by 6.1 % while the bed moved."""
     cwd = tmp_path_factory.mktemp("piped_bed")
     run_script(isphdem_module, ROOT / "cases" / "fluidised_bed" / "in.fluidised_bed", cwd, variables={
         "inputs": ROOT / "liggghts_inputs", "rho_s": 1.1, "i0": 0.3, "gap": 8.0, "every": 25,
-        "thermo_every": 250, "t_end": 0.5, "out": "out"})
+        "thermo_every": 250, "t_end": 0.5, "out": "out", "porosity_rate": "implicit"})
     return cwd
 
 
@@ -133,12 +134,9 @@ def test_bed_of_piped_spheres_driven_up(piped_bed):
     assert imbalance < 1e-10            # ... with the pairwise exchange still balanced
 
 
-@pytest.mark.xfail(strict=True, reason="the water's apparent volume dips by 6.1 % while the bed "
-                   "moves at ~60 cm/s (it recovers to -0.2 % at rest): the PPE source has no "
-                   "d(eps)/dt (Eq. (3) assumes the porosity steady within a step); adding it "
-                   "explicitly (from the grains' velocities) makes the coupling unstable by the "
-                   "added-mass effect (README, 'Open')")
 def test_bed_of_piped_spheres_keeps_the_water_volume(piped_bed):
+    # The issue's 1 %: the bed's flight and its stop against the ceiling, which halts the whole
+    # column's water in one step (measured: within 0.05 %).
     check_fluid(piped_bed, (None, None, None), (None, None, None))
 
 

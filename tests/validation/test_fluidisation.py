@@ -221,3 +221,43 @@ def test_water_below_onset(isphdem, tmp_path):
     # the same bounds as in viscous fluid: steady drop, bed at rest on the floor
     assert np.ptp(drop) < 0.01 * RHO * G * i0 * LZ
     assert np.abs(t["vbed"][t["Time"] >= 0.1]).max() < 0.01
+
+
+def carried_bed(isphdem, workdir, porosity_rate, v_b, t_end):
+    """The bed carried up the still column at v_b (fix move, no drive): the Darcy velocity q_D,
+    porosity and apparent density ratio of the water in 1 cm bins over z at the last output."""
+    workdir.mkdir()
+    run_script(isphdem, CASE, workdir, variables={
+        "inputs": INPUTS, "i0": 0, "carry": v_b, "gap": 8.0, "every": 25, "thermo_every": 500,
+        "t_end": t_end, "out": "out", "output_every": 25, "porosity_rate": porosity_rate})
+    f = read_step(list_steps(workdir / "out", "fluid")[-1][2])
+    water = f["kind"] == 0
+    z, eps = f["position"][water, 2], f["porosity"][water]
+    q, ratio = f["velocity"][water, 2], f["apparent_density"][water] / (RHO * eps)
+    bins = np.digitize(z, np.arange(0.0, LZ + 1e-9, 1.0)) - 1
+    return [(q[bins == b].mean(), eps[bins == b].mean(), ratio[bins == b].mean())
+            for b in range(int(LZ)) if (bins == b).any()]
+
+
+def test_bed_carried_through_the_water_moves_it_with_the_bed(isphdem, tmp_path):
+    """Eq. (3) with moving grains (fix isph/porous porosity_rate implicit): the water's
+    continuity d(eps)/dt + div(v_D) = 0 with the solids' makes the mixture's flux
+    Q = v_D + (1 - eps) v_s divergence-free. In this periodic column (1-d) Q is then the same at
+    every height, and once the resistance has stopped the relative flow (its time 1/a ~ 1e-4 s at
+    100 x water's viscosity) the water moves with the bed: Q = v_b. With the porosity taken as
+    steady within a step (porosity_rate off, the control) v_D is uniform instead, and the water
+    is squeezed where the bed arrives and stretched where it leaves."""
+    v_b, t_end = 5.0, 0.2
+    rate = carried_bed(isphdem, tmp_path / "implicit", "implicit", v_b, t_end)
+    steady = carried_bed(isphdem, tmp_path / "off", "off", v_b, t_end)
+    for name, bins in (("implicit", rate), ("off", steady)):
+        flux = [q + (1 - e) * v_b for q, e, _ in bins]
+        print(f"\ncarried bed, porosity_rate {name}: Q / v_b {min(flux) / v_b:.4f}..{max(flux) / v_b:.4f}, "
+              f"apparent density / (eps rho) {min(r for *_, r in bins):.4f}..{max(r for *_, r in bins):.4f}")
+    # 1 % of v_b and of the density: the issue's volume bound (measured: within 0.1 %)
+    assert all(abs(q + (1 - e) * v_b - v_b) < 0.01 * v_b for q, e, _ in rate)
+    assert all(abs(r - 1) < 0.01 for *_, r in rate)
+    # The control misses both by far (measured: Q 0.85-1.03 v_b, density 0.83-1.13): the test
+    # tells the two apart.
+    assert max(abs(q + (1 - e) * v_b - v_b) for q, e, _ in steady) > 0.05 * v_b
+    assert max(abs(r - 1) for *_, r in steady) > 0.05

@@ -170,6 +170,8 @@ public:
                                        const NeighbourList &edges) const;
   // The sorted union of the values given on every rank (e.g. the labels of floating groups).
   std::vector<std::int64_t> union_over_ranks(std::vector<std::int64_t> values) const;
+  // Every rank's values end to end, in rank order (any length on each).
+  std::vector<double> gather(const std::vector<double> &mine) const;
   // Element-wise sums and minima over the ranks, in place (vectors of equal length on all).
   void sum(std::vector<double> &values) const;
   void sum(std::vector<Vec3> &values) const; // component-wise

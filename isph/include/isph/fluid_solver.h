@@ -17,6 +17,7 @@
 #include <memory>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 namespace isph {
@@ -58,6 +59,10 @@ struct GrainOptions {
   // the rubble's and a loosening of the packing is still felt (a floor above the packing's mean
   // hides it). The fixed zones' solids keep c = 1.
   double solid_scale = 1.0;
+  // The porosity's rate d(eps)/dt of the grains' motion in the PPE source, with the grains'
+  // response to the new pressure implicit (FluidSolver::add_porosity_rate). Off: the porosity
+  // is taken as steady within a fluid step, as the paper's Eq. (3), div v_D = 0, does.
+  bool porosity_rate = false;
 };
 
 // What the water does to each grain in the last step (index = grain index of set_grains).
@@ -82,6 +87,7 @@ struct EffectRuns {
   long resistance = 0;    // steps with the porous resistance Eq. (6)-(12) in the predictor
   long piezo_head = 0;    // Eq. (56)-(57)
   long grains = 0;        // the unresolved coupling, Eq. (38)-(45)
+  long porosity_rate = 0; // the moving grains' d(eps)/dt in the PPE (GrainOptions::porosity_rate)
   long moving_walls = 0;  // the resolved coupling: added mass, wall forces
   long turbulence = 0;    // the Smagorinsky eddy viscosity of Eq. (5)
   long level_control = 0; // level zones
@@ -283,6 +289,10 @@ private:
   template <class WallValue> void compute_eddy_viscosity(const Neighbourhood &nb, WallValue wall_value);
   void extrapolate_wall_velocity(const Neighbourhood &nb);
   void assemble_ppe(double dt);
+  void add_porosity_rate();
+  template <class Column>
+  void merge_rate_entries(std::int64_t first_row, std::vector<int> &row_start, std::vector<Column> &column,
+                          std::vector<double> &value) const;
   void number_unknowns_across_ranks(const std::vector<std::uint8_t> &unknown,
                                     const std::vector<std::uint8_t> &anchored);
   void remove_floating_means(std::vector<double> &rhs) const;
@@ -358,6 +368,16 @@ private:
   std::vector<double> solid_weight_;    // sum_k V_sk W_ik over all solids
   std::vector<Vec3> solid_velocity_;    // v_s seen by water particle i: V_s W-weighted mean
   std::vector<double> packing_porosity_; // Eq. (32) with solid_scale, before any floor
+  std::vector<std::uint8_t> floored_;    // porosity_rate: Eq. (32) below the floor at i
+  std::vector<Vec3> solid_flux_;         // porosity_rate: (1 - eps_i) v_si
+  struct RateEntry {
+    int row;     // PPE row of water particle i
+    Vec3 rate;   // g_ik = d eps_i / d v_k
+    double weight; // V_sk W_ik: the row's share in making sum_i V_i g_ik zero
+  };
+  std::vector<std::vector<RateEntry>> rate_rows_; // per grain (add_porosity_rate)
+  std::vector<std::vector<std::pair<std::int64_t, double>>> rate_entries_; // per PPE row: the Schur term's
+                                                                          // (global column, value)
   std::vector<Vec3> pressure_gradient_; // <grad p>_i of the corrector (grain scenes)
   static constexpr std::size_t no_particle = static_cast<std::size_t>(-1);
   struct WallBlock {

@@ -17,6 +17,9 @@ struct SolidPhase {
   std::vector<double> volume;   // V_s
   std::vector<double> diameter; // D50 of a zone, d_s of a sphere
   std::vector<Vec3> velocity;   // v_s
+  // Grains only: the mass that the water's force accelerates (0: held in place, as a fixed
+  // zone's points or a frozen DEM group). Read by GrainOptions::porosity_rate.
+  std::vector<double> mass;
 
   std::size_t size() const { return position.size(); }
   bool empty() const { return position.empty(); }
@@ -25,6 +28,7 @@ struct SolidPhase {
     volume.push_back(v);
     diameter.push_back(d);
     velocity.emplace_back();
+    mass.push_back(0.0);
   }
 };
 

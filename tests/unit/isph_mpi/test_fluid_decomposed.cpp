@@ -206,10 +206,11 @@ TEST(FluidDecomposed, ClosedTankFloatingGroupMatchesSerial) {
 // Measured (r0 units, rho g H units): hypre-amg at 2 / 4 ranks 4.4e-11 / 3.9e-11 in position,
 // 4.1e-10 / 4.3e-10 in pressure; isph-cg 9e-14 / 4e-13 and 3e-14 / 1e-13; 2 max h_i reached
 // 1.35 r_e.
-void compare_porous_with_serial(const std::string &backend) {
+void compare_porous_with_serial(const std::string &backend, bool unsaturated = false) {
   const int steps = 200;
   const double H_water = 0.16, layer = 0.04, column = 0.16;
   auto s = dam_break_settings(backend);
+  if (unsaturated) s.unsaturated_ratio = 0.8; // the Liu deck's (one more ghost exchange a step)
   isph::FluidSolver serial(s), decomposed(s);
   for (auto *fluid : {&serial, &decomposed}) {
     fluid->fill([&](const Vec3 &r) { return r.x < column && r.y < H_water; });
@@ -250,11 +251,12 @@ void compare_porous_with_serial(const std::string &backend) {
   }
   const auto ds = serial.diagnostics(), dd = decomposed.diagnostics();
   if (world_rank() == 0)
-    std::printf("[ measured ] porous dam break, %s at %d ranks vs serial, %d steps: max |dx| %.3e r0, "
+    std::printf("[ measured ] porous dam break%s, %s at %d ranks vs serial, %d steps: max |dx| %.3e r0, "
                 "max |dp| %.3e rho g H, max |d eps| %.3e, max |d head| %.3e H, PPE iterations %d vs %d, "
                 "volume %.9f vs %.9f, search radius up to %.3f r_e, lowest eps %.3f, water beyond the "
                 "column down to y = %.4f m\n",
-                backend.c_str(), world_size(), steps, dx / r0, dp / scale, deps, dhead / H_water,
+                unsaturated ? " (unsaturated 0.8)" : "", backend.c_str(), world_size(), steps, dx / r0,
+                dp / scale, deps, dhead / H_water,
                 iterations_decomposed, iterations_serial, dd.volume, ds.volume, widest, lowest_eps,
                 deepest);
   EXPECT_LT(dx, 1e-3 * r0);
@@ -274,6 +276,10 @@ TEST(FluidDecomposed, PorousDamBreakMatchesSerialHypre) { compare_porous_with_se
 
 TEST(FluidDecomposed, PorousDamBreakMatchesSerialJacobiCg) { compare_porous_with_serial("isph-cg"); }
 
+TEST(FluidDecomposed, PorousDamBreakUnsaturatedMatchesSerialJacobiCg) {
+  compare_porous_with_serial("isph-cg", true);
+}
+
 // The coupling decomposed: the dam break of compare_with_serial with a bed of DEM-like grains
 // (set_grains, the same set on every rank, moved by the test) covering the floor 0.04 m deep
 // (one grain per lattice site, V_s = 0.55 r0^2, d = 3 mm, drifting at a few cm/s), and a moving
@@ -286,7 +292,8 @@ TEST(FluidDecomposed, PorousDamBreakMatchesSerialJacobiCg) { compare_porous_with
 // block's pressure force (member by member) and added mass, each within 1e-3 of its own scale:
 // they are kernel sums of the pressures and velocities, whose step-to-step differences of
 // ~5e-5 (the pressure bound above) they inherit, 1e-3 leaves a margin of 20.
-void compare_coupled_with_serial(const std::string &backend, isph::GrainExchange exchange) {
+void compare_coupled_with_serial(const std::string &backend, isph::GrainExchange exchange,
+                                 bool porosity_rate = false) {
   const int steps = 200;
   const double bed = 0.04;
   const auto s = dam_break_settings(backend);
@@ -294,6 +301,10 @@ void compare_coupled_with_serial(const std::string &backend, isph::GrainExchange
   isph::SolidPhase grains;
   for (double x = 0.5 * r0; x < s.box.hi.x; x += r0)
     for (double y = 0.5 * r0; y < bed; y += r0) grains.add(Vec3(x, y, 0.0), 0.55 * r0 * r0, 0.003);
+  // With the porosity rate the grains also respond to the pressure in the PPE (the Schur term,
+  // whose rows reach other ranks' beyond the ghost layer): a mass (rubble, 2650 kg/m3) per grain.
+  if (porosity_rate)
+    for (double &m : grains.mass) m = 2650.0 * 0.55 * r0 * r0;
   std::vector<Vec3> block, block_velocity, block_acceleration;
   for (int i = 0; i < 5; ++i)
     for (int j = 0; j < 5; ++j) block.push_back(Vec3(0.108 + (i + 0.5) * r0, 0.108 + (j + 0.5) * r0, 0.0));
@@ -302,6 +313,7 @@ void compare_coupled_with_serial(const std::string &backend, isph::GrainExchange
   isph::GrainOptions options;
   options.exchange = exchange;
   options.porosity_floor = 0.3;
+  options.porosity_rate = porosity_rate;
   const auto grain_velocity = [](const Vec3 &x, double t) {
     return Vec3(0.02 * std::sin(40.0 * x.y + 30.0 * t), 0.01 * std::cos(60.0 * x.x), 0.0);
   };
@@ -380,11 +392,12 @@ void compare_coupled_with_serial(const std::string &backend, isph::GrainExchange
   const Vec3 ma = serial.wall_added_mass(handle[0]), mb = decomposed.wall_added_mass(handle[1]);
   const double added = norm(ma - mb) / norm(ma);
   if (world_rank() == 0)
-    std::printf("[ measured ] coupled dam break (%s exchange), %s at %d ranks vs serial, %d steps: "
+    std::printf("[ measured ] coupled dam break (%s exchange%s), %s at %d ranks vs serial, %d steps: "
                 "max |dx| %.3e r0, max |dp| %.3e rho g H; grains (%g wet): drag %.3e, buoyancy %.3e, "
                 "water velocity %.3e, hydraulic gradient %.3e, max |d eps| %.3e; block: member forces "
                 "%.3e, total (%.6g, %.6g) vs (%.6g, %.6g) N/m, added mass %.3e (%.6g kg/m)\n",
-                exchange == isph::GrainExchange::pairwise ? "pairwise" : "paper", backend.c_str(),
+                exchange == isph::GrainExchange::pairwise ? "pairwise" : "paper",
+                porosity_rate ? ", porosity rate" : "", backend.c_str(),
                 world_size(), steps, dx / r0, dp / (rho * g * H), wet, drag, buoyancy, velocity,
                 gradient, deps, wall, force_b.x, force_b.y, force_a.x, force_a.y, added, ma.x);
   EXPECT_LT(dx, 1e-3 * r0);
@@ -409,6 +422,10 @@ TEST(FluidDecomposed, CoupledDamBreakMatchesSerialHypre) {
 
 TEST(FluidDecomposed, CoupledDamBreakMatchesSerialJacobiCgPaperExchange) {
   compare_coupled_with_serial("isph-cg", isph::GrainExchange::paper);
+}
+
+TEST(FluidDecomposed, CoupledDamBreakWithPorosityRateMatchesSerialJacobiCg) {
+  compare_coupled_with_serial("isph-cg", isph::GrainExchange::pairwise, true);
 }
 
 // What is not decomposed is refused on every rank, naming it.
