@@ -1437,23 +1437,21 @@ void FluidSolver::add_porosity_rate() {
     }
   }
   if (decomposition_) decomposition_->sum(force);
-  // Each grain's entries on all ranks, (global row, V_i g_ik): decomposed, gathered in rank order.
-  const auto global_row = [&](int r) -> std::int64_t { return decomposition_ ? ppe_global_[r] : r; };
-  std::vector<std::vector<std::pair<std::int64_t, Vec3>>> everywhere(G);
+  // Decomposed: each grain's entries on the other ranks too, (global row, V_i g_ik), gathered in
+  // rank order (serial runs read rate_rows_ itself).
+  std::vector<std::vector<std::pair<std::int64_t, Vec3>>> everywhere;
   if (decomposition_) {
+    everywhere.resize(G);
     std::vector<double> mine;
     for (std::size_t g = 0; g < G; ++g)
       for (const auto &e : rate_rows_[g]) {
         const Vec3 v = e.rate * volume[e.row];
-        mine.insert(mine.end(), {static_cast<double>(g), static_cast<double>(global_row(e.row)), v.x, v.y, v.z});
+        mine.insert(mine.end(), {static_cast<double>(g), static_cast<double>(ppe_global_[e.row]), v.x, v.y, v.z});
       }
     const std::vector<double> all = decomposition_->gather(mine);
     for (std::size_t k = 0; k + 4 < all.size(); k += 5)
       everywhere[static_cast<std::size_t>(all[k])].emplace_back(static_cast<std::int64_t>(all[k + 1]),
                                                                Vec3(all[k + 2], all[k + 3], all[k + 4]));
-  } else {
-    for (std::size_t g = 0; g < G; ++g)
-      for (const auto &e : rate_rows_[g]) everywhere[g].emplace_back(e.row, e.rate * volume[e.row]);
   }
   rate_entries_.resize(rows);
   for (auto &entries : rate_entries_) entries.clear();
@@ -1463,7 +1461,11 @@ void FluidSolver::add_porosity_rate() {
     for (const auto &a : rate_rows_[g]) {
       const double scale = response * volume[a.row];
       ppe_rhs_[a.row] += scale * dot(a.rate, force[g]);
-      for (const auto &[column, b] : everywhere[g]) rate_entries_[a.row].emplace_back(column, scale * dot(a.rate, b));
+      auto &entries = rate_entries_[a.row];
+      if (decomposition_)
+        for (const auto &[column, b] : everywhere[g]) entries.emplace_back(column, scale * dot(a.rate, b));
+      else
+        for (const auto &b : rate_rows_[g]) entries.emplace_back(b.row, scale * dot(a.rate, b.rate * volume[b.row]));
     }
   }
 }
