@@ -8,7 +8,7 @@
 
 namespace isphdem {
 
-GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit, int subgroup_bit) {
+GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit, int subgroup_bit, int excluded_bit) {
   LAMMPS_NS::Atom *atom = lmp->atom;
   constexpr int width = 10; // tag, x, v, radius, density, in subgroup
   std::vector<double> mine;
@@ -18,7 +18,7 @@ GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit, int subgroup_bit) 
                              atom->x[i][2], atom->v[i][0], atom->v[i][1], atom->v[i][2],
                              atom->radius ? atom->radius[i] : 0.0,
                              atom->density ? atom->density[i] : 0.0,
-                             (atom->mask[i] & subgroup_bit) ? 1.0 : 0.0});
+                             (atom->mask[i] & subgroup_bit) && !(atom->mask[i] & excluded_bit) ? 1.0 : 0.0});
   }
   int nprocs = 1;
   MPI_Comm_size(lmp->world, &nprocs);

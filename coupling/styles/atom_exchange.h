@@ -22,14 +22,15 @@ struct GroupAtoms {
   std::vector<isph::Vec3> position, velocity;
   std::vector<double> radius;
   std::vector<double> density;        // atom->density (0 where the style has none)
-  std::vector<bool> in_subgroup;      // also in the group of `subgroup_bit` (gather_group)
+  std::vector<bool> in_subgroup;      // in `subgroup_bit` and not in `excluded_bit` (gather_group)
   std::unordered_map<int, std::size_t> index_of_tag; // tag -> place in the lists
 
   std::size_t size() const { return tag.size(); }
 };
 
 // Collective over the LAMMPS world: every rank gets all atoms of the group (mask bit groupbit),
-// each flagged in_subgroup when its mask also has subgroup_bit.
-GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit, int subgroup_bit = 0);
+// each flagged in_subgroup when its mask also has a bit of subgroup_bit and none of excluded_bit.
+GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit, int subgroup_bit = 0,
+                        int excluded_bit = 0);
 
 } // namespace isphdem

@@ -142,23 +142,51 @@ void FixIsphPorous::setup(int vflag) {
   in_setup_ = false;
 }
 
+namespace {
+
+// Fix styles whose atoms do not answer the water's force one by one: fix move prescribes the
+// motion, fix freeze holds the atoms (force and torque zeroed every step), and a rigid body
+// (fix rigid*, multisphere, concave) answers it as a whole, with the body's mass.
+bool prescribes_motion(const char *style) {
+  return std::strcmp(style, "move") == 0 || std::strcmp(style, "freeze") == 0 ||
+         std::strncmp(style, "rigid", 5) == 0 || std::strncmp(style, "multisphere", 11) == 0 ||
+         std::strcmp(style, "concave") == 0;
+}
+
+} // namespace
+
 void FixIsphPorous::before_fluid_step(isph::FluidSolver &solver) {
   // With porosity_rate the fluid needs the mass of each grain the water's force accelerates: a
-  // grain in the group of a time-integrating fix other than fix move (which prescribes the
-  // motion); 0 for the others (a frozen mound, a carried bed).
-  int moved = 0;
+  // grain in the group of a time-integrating fix and in none whose style prescribes_motion; 0
+  // for the others (a frozen mound, a carried bed, the spheres of a rigid clump). A grain held
+  // by fix setforce with its integrator on still counts as free (its fix's values are private).
+  int moved = 0, held = 0;
   if (options_.porosity_rate)
-    for (int f = 0; f < modify->nfix; ++f)
-      if (modify->fix[f]->time_integrate && std::strcmp(modify->fix[f]->style, "move") != 0)
-        moved |= modify->fix[f]->groupbit;
-  const GroupAtoms atoms = gather_group(lmp, groupbit, moved);
+    for (int f = 0; f < modify->nfix; ++f) {
+      const LAMMPS_NS::Fix *fix = modify->fix[f];
+      if (prescribes_motion(fix->style)) held |= fix->groupbit;
+      else if (fix->time_integrate) moved |= fix->groupbit;
+    }
+  const GroupAtoms atoms = gather_group(lmp, groupbit, moved, held);
   isph::SolidPhase grains;
+  std::size_t responding = 0;
   for (std::size_t k = 0; k < atoms.size(); ++k) {
     const double r = atoms.radius[k], volume = 4.0 / 3.0 * pi * r * r * r;
     grains.add(atoms.position[k], volume, 2.0 * r);
     grains.velocity.back() = atoms.velocity[k];
-    if (atoms.in_subgroup[k]) grains.mass.back() = atoms.density[k] * volume;
+    if (atoms.in_subgroup[k]) {
+      grains.mass.back() = atoms.density[k] * volume;
+      ++responding;
+    }
   }
+  if (options_.porosity_rate && responding != responding_ && comm->me == 0) {
+    const std::string text = "fix isph/porous: porosity_rate: " + std::to_string(responding) + " of " +
+                             std::to_string(atoms.size()) +
+                             " grains answer the pressure (time-integrated, not by fix move, freeze or a rigid body)\n";
+    if (screen) fputs(text.c_str(), screen);
+    if (logfile) fputs(text.c_str(), logfile);
+  }
+  responding_ = responding;
   solver.set_grains(std::move(grains), options_);
   grain_of_tag_ = atoms.index_of_tag;
 }

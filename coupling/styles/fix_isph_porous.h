@@ -78,6 +78,7 @@ private:
   isph::GrainCoupling coupling_;
   std::unordered_map<int, std::size_t> grain_of_tag_;
   int columns_ = 14;
+  std::size_t responding_ = static_cast<std::size_t>(-1); // grains with a mass (porosity_rate), last printed
   int nmax_ = 0;
 };
 

@@ -887,7 +887,7 @@ std::size_t FluidSolver::site_of(const Vec3 &x) const {
 // them 0.001 r0 apart, and when the wave arrived and turned them interior the pressure went from
 // +1.9e4 to -3.9e5 Pa in one step and one left at 79 m/s; at H/r0 = 30 a corner pile at
 // 1.4-1.8 rho_f was slammed in one step at the first impact. Seen at once, the pile gets the
-// pressure that parts it while it forms (session 14, README "Robustness under the time step").
+// pressure that parts it while it forms (session 14, docs/robustness.md).
 // Open water only: inside a porous zone a lone particle that came in from open water is above
 // the zone's apparent density by its own mass (see detect_free_surface), and the count must
 // keep it a surface particle there. Nor next to a moving wall: the film squeezed between a
@@ -1667,7 +1667,7 @@ void FluidSolver::correct(double dt) {
       //   walls fill the support). With closest_approach 0.5 it kept every draw of that case
       //   below 2.1 sqrt(2 g H), but the tongue, no longer thrown, is stopped in one step: a
       //   one-step pressure spike at the end-wall sensor of 19-53 rho g H at the first impact
-      //   (README, "Robustness under the time step"); not the default. (These figures were
+      //   (docs/robustness.md); not the default. (These figures were
       //   measured before compressed water was kept off the free surface, session 14.)
       // Where the correction is ill-conditioned (jets, droplets) Eq. (29) is kept.
       Vec3 corrected;
@@ -1745,7 +1745,7 @@ Vec3 FluidSolver::reflect_at_box_walls(Vec3 r, Vec3 &v) {
 // particle-steps, half of them by less than 0.0007 r0 (pairs just inside 0.5 r0 in the mixing
 // after the impact). Off by
 // default: at the violent impact's coarse spacing it moved the draws' failures rather than
-// removing them (README, "Robustness under the time step"). The count is reported. (Measured
+// removing them (docs/robustness.md). The count is reported. (Measured
 // before compressed water was kept off the free surface, session 14, which alone lets that
 // H/r0 = 60 run pass.)
 void FluidSolver::keep_pairs_apart() {

@@ -180,3 +180,15 @@ def test_fluidised_bed_agrees_on_one_two_and_four_ranks(isphdem, tmp_path, poros
             scale = max(abs(v) for v in one[name])
             worst = max(abs(a - b) for a, b in zip(one[name], table[name]))
             assert worst <= 1e-6 * scale, (np, name, worst, scale)
+
+
+@pytest.mark.parametrize("hold, answering", [({}, 288), ({"carry": 5.0}, 0), ({"freeze": 1}, 0)])
+def test_porosity_rate_counts_the_grains_that_answer_the_pressure(isphdem, tmp_path, hold, answering):
+    # With porosity_rate implicit only grains the water's force accelerates get a response term
+    # in the PPE: the fluidised bed with its integrator (fix nve/sphere) answers; carried by fix
+    # move, or held by fix freeze with nve/sphere still on, it does not. Three fluid steps each.
+    run_script(isphdem, ROOT / "cases" / "fluidised_bed" / "in.fluidised_bed", tmp_path, variables={
+        "inputs": ROOT / "liggghts_inputs", "t_end": 0.003, "output_every": 0, "out": "out",
+        "porosity_rate": "implicit", **hold})
+    log = (tmp_path / "log.run").read_text(errors="replace")
+    assert f"porosity_rate: {answering} of 288 grains answer the pressure" in log, log[-2000:]

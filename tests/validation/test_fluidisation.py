@@ -201,13 +201,19 @@ def wen_yu_umf():
 
 @pytest.mark.full
 def test_water_below_onset(isphdem, tmp_path):
-    """The same bed in water (nu = 0.01, U ~ 5 cm/s at half the onset): fails today, but no
+    """The same bed in water (nu = 0.01, U ~ 5.7 cm/s at half the onset): fails today, but no
     longer by a breakdown. Before, the fluid particles that crossed the bed's edges (Eq. (32)'s
     porosity drops from 1 to 0.48 within a kernel support) jumped in volume and speed by 1/eps,
-    a stretched layer at the bed's bottom was flagged as free surface, and the probes jumped by
-    ~3e4 dyn/cm2 from 0.25 s. Now the bed stays at rest (|v_bed| <= 0.02 cm/s after 0.1 s) and
-    the drop stays within 864-917 dyn/cm2 of the 883.5 drive over the last 0.1 s: a slow swing
-    of +-3 % against the 1 % of the viscous runs."""
+    a stretched layer at the bottom of the bed was flagged as free surface, and the probes jumped
+    by ~3e4 dyn/cm2 from 0.25 s. Now the bed stays at rest (|v_bed| <= 0.02 cm/s after 0.1 s)
+    and the time-mean drop equals the drive (+0.1 %), but it swings by 6-8 % peak to peak
+    against the 1 % of the viscous runs. Measured (session 17, 1 s runs at 0.3 / 0.5 / 0.7 of
+    the onset): the swing's main frequency is 8 / 10 / 14 Hz, U / r0 = 8.3 / 11.5 / 14.1 Hz, the
+    passage of the water's particle layers across the bed's edges. The lattice's symmetry keeps
+    the flow one-dimensional (lateral speeds 1e-5 cm/s), so water from the open column streams
+    through the bed stretched along z, one layer of 36 particles per 1.05 cm (r0 / eps), four
+    layers in the 4 cm bed, and Eq. (6)-(8) and the porosity are sampled on those few layers.
+    The viscous runs do not see this: their water moves < 0.2 cm in a run."""
     i0 = 0.5 * I_ONSET
     run_script(isphdem, CASE, tmp_path, variables={
         "inputs": INPUTS, "i0": f"{i0:.6g}", "nu": 0.01, "t_end": 0.6, "out": "out",
