@@ -22,6 +22,7 @@ SCENES = [
      {"porosity", "resistance", "piezo_head", "grains", "porosity_rate"}),
     ("floating_box", {"t_end": 0.003, "inputs": ROOT / "liggghts_inputs"}, {"moving_walls"}),
     ("quicksand", {"t_end": 0.003}, {"porosity", "resistance", "piezo_head", "grains", "piping"}),
+    ("hydrostatic", {"t_end": 0.005, "extra": "level 0 0.1 0.2"}, {"level_control"}),
 ]
 # The effects the resolved settings name, each by the start of its line in the block (the
 # "effects:" line itself names fixed porous zones, or says that there are no porous zones and no
@@ -49,7 +50,8 @@ def effects_run(log_text):
     return {name: int(count) for name, count in re.findall(r"(\w+) (\d+)", line.split(":", 1)[1])}
 
 
-@pytest.mark.parametrize("case, variables, named", SCENES, ids=[s[0] for s in SCENES])
+@pytest.mark.parametrize("case, variables, named", SCENES,
+                         ids=[s[0] + ("_level" if "extra" in s[1] else "") for s in SCENES])
 def test_only_named_effects_run(isphdem, tmp_path, case, variables, named):
     run_script(isphdem, ROOT / "cases" / case / f"in.{case}", tmp_path, variables=dict(variables, out="out"))
     log = (tmp_path / "log.run").read_text(errors="replace")
