@@ -357,7 +357,7 @@ std::vector<isph::SurfaceNormal> FixTerzaghiDensity::shared_surface_normals(
     const GroupAtoms &all, const std::vector<isph::Vec3> &position, const std::vector<double> &volume,
     const std::vector<bool> &was_piping, const isph::CubicSplineKernel &w) const {
   const std::size_t n = all.size();
-  if (comm->nprocs == 1) return isph::surface_normals(position, volume, was_piping, w, min_resultant_);
+  if (comm->nprocs == 1) return isph::surface_normals(position, volume, was_piping, w, min_resultant_, n);
   std::vector<char> mine(n, 0);
   for (int i = 0; i < atom->nlocal; ++i) {
     const auto it = all.index_of_tag.find(atom->tag[i]);
@@ -390,7 +390,7 @@ std::vector<isph::SurfaceNormal> FixTerzaghiDensity::shared_surface_normals(
     v[m] = volume[subset[m]];
     piped[m] = was_piping[subset[m]];
   }
-  const std::vector<isph::SurfaceNormal> part = isph::surface_normals(x, v, piped, w, min_resultant_);
+  const std::vector<isph::SurfaceNormal> part = isph::surface_normals(x, v, piped, w, min_resultant_, own);
   std::vector<double> packed(5 * n, 0.0); // normal, defined, resultant of each real sphere
   for (std::size_t m = 0; m < own; ++m) {
     double *row = &packed[5 * subset[m]];

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -60,8 +61,10 @@ SurfaceNormal surface_normal(std::size_t i, const std::vector<Vec3> &position,
 std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
                                            const std::vector<double> &volume,
                                            const std::vector<bool> &piping,
-                                           const CubicSplineKernel &w, double min_resultant) {
+                                           const CubicSplineKernel &w, double min_resultant,
+                                           std::size_t wanted) {
   const std::size_t n = position.size();
+  wanted = std::min(wanted, n);
   if (volume.size() != n || piping.size() != n)
     throw std::invalid_argument("isph terzaghi: position, volume and piping sizes differ");
   std::vector<SurfaceNormal> out(n);
@@ -104,10 +107,12 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
   // along x are one contiguous range.
   std::vector<Vec3> x(n);
   std::vector<double> v(n), stable(n);
+  std::vector<std::uint8_t> neighbour_only(n);
   for (std::size_t s = 0; s < n; ++s) {
     x[s] = position[sorted[s]];
     v[s] = volume[sorted[s]];
     stable[s] = piping[sorted[s]] ? 0.0 : 1.0;
+    neighbour_only[s] = sorted[s] >= wanted;
   }
   std::vector<Vec3> sum_sorted(n);
   std::vector<double> gross_sorted(n, 0.0);
@@ -117,7 +122,9 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
   const auto pairs = [&](std::size_t a, std::size_t b0, std::size_t b1) {
     const Vec3 xa = x[a];
     const double va = v[a] * stable[a];
+    const bool a_neighbour_only = neighbour_only[a] != 0;
     for (std::size_t b = b0; b < b1; ++b) {
+      if (a_neighbour_only && neighbour_only[b]) continue; // neither end's normal is wanted
       const Vec3 r_ab = x[b] - xa;
       const double r2 = norm2(r_ab);
       if (!(r2 < re2)) continue;
@@ -156,7 +163,7 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
     sum[sorted[s]] = sum_sorted[s];
     gross[sorted[s]] = gross_sorted[s];
   }
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < wanted; ++i) {
     SurfaceNormal &o = out[i];
     const double length = norm(sum[i]);
     o.resultant = gross[i] > 0.0 ? length / gross[i] : 0.0;

@@ -93,11 +93,15 @@ SurfaceNormal surface_normal(std::size_t i, const std::vector<Vec3> &position,
 // its kernel gradient, odd in r_ij, used for both ends), no neighbour list stored. For the
 // ~20 000 spheres of the breakwater with r_e ~ 5 d (~500 neighbours each) the stored list cost
 // a third of a coupled step. Positions as for surface_normal (periodic images as copies).
+// Only the first `wanted` points get their normal (the rest, periodic images or another rank's
+// spheres, are neighbours only and come back undefined): a pair of two such points is skipped,
+// which leaves every wanted sum the same terms in the same order.
 std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
                                            const std::vector<double> &volume,
                                            const std::vector<bool> &piping,
                                            const CubicSplineKernel &w,
-                                           double min_resultant = 0.15);
+                                           double min_resultant = 0.15,
+                                           std::size_t wanted = static_cast<std::size_t>(-1));
 
 // Eq. (64) parameters; the paper's experiment: rho_s0 = 1.86, rho_min = 1.1 g/cm^3,
 // eps_ave = 0.493, and eps_susp = 0.80, the porosity above which a sphere counts as suspended

@@ -310,6 +310,23 @@ TEST(TerzaghiSurfaceNormal, AllAtOnceMatchesOneByOne) {
   EXPECT_GT(defined, 0u);
   EXPECT_LT(defined, bed.size());
   EXPECT_TRUE(isph::surface_normals({}, {}, {}, w).empty());
+
+  // Only the first `wanted` normals (the rest neighbours only, as periodic images are): those
+  // are the full call's to the last bit, the pairs of two neighbour-only points being skipped.
+  const std::size_t wanted = bed.size() / 2;
+  const auto part = isph::surface_normals(bed.position, bed.volume, bed.piping, w, 0.15, wanted);
+  ASSERT_EQ(part.size(), bed.size());
+  for (std::size_t s = 0; s < bed.size(); ++s) {
+    if (s < wanted) {
+      EXPECT_EQ(part[s].defined, all[s].defined) << s;
+      EXPECT_EQ(part[s].resultant, all[s].resultant) << s;
+      EXPECT_EQ(part[s].normal.x, all[s].normal.x) << s;
+      EXPECT_EQ(part[s].normal.y, all[s].normal.y) << s;
+      EXPECT_EQ(part[s].normal.z, all[s].normal.z) << s;
+    } else {
+      EXPECT_FALSE(part[s].defined) << s;
+    }
+  }
 }
 
 // ---- One step of the model
