@@ -3,6 +3,8 @@
 #include "atom.h"
 #include "lammps.h"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <numeric>
 
@@ -53,6 +55,11 @@ GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit, int subgroup_bit, 
     g.index_of_tag[g.tag[k]] = k;
   }
   return g;
+}
+
+void print_to_screen_and_log(LAMMPS_NS::LAMMPS *lmp, const std::string &text) {
+  if (lmp->screen) std::fputs(text.c_str(), lmp->screen);
+  if (lmp->logfile) std::fputs(text.c_str(), lmp->logfile);
 }
 
 } // namespace isphdem

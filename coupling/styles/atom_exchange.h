@@ -8,6 +8,8 @@
 
 #include <mpi.h>
 
+#include <string>
+
 #include <unordered_map>
 #include <vector>
 
@@ -32,5 +34,8 @@ struct GroupAtoms {
 // each flagged in_subgroup when its mask also has a bit of subgroup_bit and none of excluded_bit.
 GroupAtoms gather_group(LAMMPS_NS::LAMMPS *lmp, int groupbit, int subgroup_bit = 0,
                         int excluded_bit = 0);
+
+// Text to the screen and the log file of this rank (callers print on rank 0).
+void print_to_screen_and_log(LAMMPS_NS::LAMMPS *lmp, const std::string &text);
 
 } // namespace isphdem

@@ -1,4 +1,6 @@
 #include "fix_isph_fluid.h"
+
+#include "atom_exchange.h"
 #include "fluid_decomposition.h"
 
 #include "isph/checkpoint.h"
@@ -581,10 +583,7 @@ void FixIsphFluid::report_settings() {
   }
 }
 
-void FixIsphFluid::utils_print(const std::string &text) {
-  if (screen) fputs(text.c_str(), screen);
-  if (logfile) fputs(text.c_str(), logfile);
-}
+void FixIsphFluid::utils_print(const std::string &text) { print_to_screen_and_log(lmp, text); }
 
 // error->one aborts without flushing buffered screen and log output: flush first, so the
 // thermo lines before a failure are not lost.

@@ -183,8 +183,7 @@ void FixIsphPorous::before_fluid_step(isph::FluidSolver &solver) {
     const std::string text = "fix isph/porous: porosity_rate: " + std::to_string(responding) + " of " +
                              std::to_string(atoms.size()) +
                              " grains answer the pressure (time-integrated, not by fix move, freeze or a rigid body)\n";
-    if (screen) fputs(text.c_str(), screen);
-    if (logfile) fputs(text.c_str(), logfile);
+    print_to_screen_and_log(lmp, text);
   }
   responding_ = responding;
   solver.set_grains(std::move(grains), options_);

@@ -174,8 +174,7 @@ void FixIsphWall::before_fluid_step(isph::FluidSolver &solver) {
     if (comm->me == 0 && removed > 0) {
       const std::string text = "fix isph/wall: removed " + std::to_string(removed) +
                                " water particles inside the wall atoms\n";
-      if (screen) fputs(text.c_str(), screen);
-      if (logfile) fputs(text.c_str(), logfile);
+      print_to_screen_and_log(lmp, text);
     }
   }
   if (atoms.tag != tags_)

@@ -289,10 +289,7 @@ void FixTerzaghiDensity::report_settings() {
       << ", else up = (" << up.x << ", " << up.y << ", " << up.z << ")\n"
       << "  density Eq. (64): rho_min " << rho_min_ << ", eps_ave " << eps_ave_ << ", eps_susp "
       << eps_susp_ << "\n";
-  if (comm->me == 0) {
-    if (screen) fputs(out.str().c_str(), screen);
-    if (logfile) fputs(out.str().c_str(), logfile);
-  }
+  if (comm->me == 0) print_to_screen_and_log(lmp, out.str());
 }
 
 // Layout: [totals (10 values)] then per sphere, by atom ID, [tag, rho_s0, piping, has piped,
@@ -535,10 +532,7 @@ void FixTerzaghiDensity::after_fluid_step(isph::FluidSolver &solver, double) {
                   first_time_, update->ntimestep, newly, all.tag[worst_k], first_position_.x,
                   first_position_.y, first_position_.z, sp.outflow, sp.critical,
                   c.porosity[worst_k]);
-    if (comm->me == 0) {
-      if (screen) fputs(message, screen);
-      if (logfile) fputs(message, logfile);
-    }
+    if (comm->me == 0) print_to_screen_and_log(lmp, message);
   }
   write_atoms();
   refresh_atom_array();

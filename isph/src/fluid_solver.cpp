@@ -1455,17 +1455,20 @@ void FluidSolver::add_porosity_rate() {
   }
   rate_entries_.resize(rows);
   for (auto &entries : rate_entries_) entries.clear();
+  std::vector<std::pair<std::int64_t, Vec3>> own; // serial: one grain's (row, V_i g_ik), reused
   for (std::size_t g = 0; g < G; ++g) {
     if (rate_rows_[g].empty()) continue;
+    if (!decomposition_) {
+      own.clear();
+      for (const auto &e : rate_rows_[g]) own.emplace_back(e.row, e.rate * volume[e.row]);
+    }
+    const auto &columns = decomposition_ ? everywhere[g] : own;
     const double response = rho / grains_.mass[g];
     for (const auto &a : rate_rows_[g]) {
       const double scale = response * volume[a.row];
       ppe_rhs_[a.row] += scale * dot(a.rate, force[g]);
       auto &entries = rate_entries_[a.row];
-      if (decomposition_)
-        for (const auto &[column, b] : everywhere[g]) entries.emplace_back(column, scale * dot(a.rate, b));
-      else
-        for (const auto &b : rate_rows_[g]) entries.emplace_back(b.row, scale * dot(a.rate, b.rate * volume[b.row]));
+      for (const auto &[column, b] : columns) entries.emplace_back(column, scale * dot(a.rate, b));
     }
   }
 }
