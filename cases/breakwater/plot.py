@@ -25,15 +25,43 @@ import seepage_reference  # noqa: E402
 import stages  # noqa: E402
 
 
-def compare(out_dir, geometry, dx=0.25, resistance=None):
+def compare(out_dir, geometry, dx=0.25, resistance=None, mean_from=None):
     """(spheres dict, reference head at the spheres, head difference, geometry used).
 
     resistance None: the Darcy (Laplace) reference; a dict of the run's alpha, beta, nu, d and
     g: the Forchheimer reference of Eq. (6)-(8) at the spheres' median porosity (water's
-    viscosity, where b U^2 is not small against a U)."""
-    spheres, _ = stages.read_dump(stages.dumps(out_dir)[-1])
+    viscosity, where b U^2 is not small against a U).
+    mean_from None: the last output; a time T: the mean over the outputs from T on of the head
+    on the spheres and of the basins' levels (the fluid outputs and the sphere dumps at the same
+    steps, as stage 1 writes them with -var dump_every N): at water's viscosity the basins
+    slosh and the mound's head swings with them, the steady reference is the mean's."""
+    fluid = isph_output.list_steps(out_dir)
+    if mean_from is None:
+        fluid = fluid[-1:]
+    else:
+        fluid = [entry for entry in fluid if entry[1] >= mean_from - 1e-9]
+        if not fluid:
+            raise ValueError(f"plot.py: no fluid output of {out_dir} at t >= {mean_from}")
+    by_step = {stages.read_dump(path)[1]: path for path in stages.dumps(out_dir)}
+    missing = [step for step, _, _ in fluid if step not in by_step]
+    if missing:
+        raise ValueError(f"plot.py: no sphere dump at the fluid output steps {missing[:5]} of {out_dir}"
+                         " (stage 1 writes both every dump_every steps)")
+    def by_id(path):
+        d, _ = stages.read_dump(path)
+        order = np.argsort(d["id"])
+        return {name: column[order] for name, column in d.items()}
+
+    spheres = by_id(by_step[fluid[-1][0]])
+    if len(fluid) > 1:
+        heads = [by_id(by_step[step]) for step, _, _ in fluid]
+        for other in heads:
+            if not np.array_equal(other["id"], spheres["id"]):
+                raise ValueError("plot.py: the sphere dumps list other spheres (stage 1's are fixed)")
+        spheres["f_seep[14]"] = np.mean([other["f_seep[14]"] for other in heads], axis=0)
     geo = dict(geometry)
-    geo["h_sea"], geo["h_harbour"] = stages.basin_head(isph_output.list_steps(out_dir)[-1][2], geometry)
+    levels = np.array([stages.basin_head(path, geometry) for _, _, path in fluid])
+    geo["h_sea"], geo["h_harbour"] = (float(v) for v in levels.mean(axis=0))
     law = None
     if resistance is not None:
         eps = float(np.median(spheres["f_seep[1]"]))
@@ -56,6 +84,9 @@ def main():
                         help="stage 1: compare with the Forchheimer reference of Eq. (6)-(8) for the "
                              "run's alpha, beta, nu, grain diameter and |g| (default: Darcy/Laplace, the "
                              "linear regime of nu = 1 cm2/s)")
+    parser.add_argument("--mean-from", type=float, default=None, metavar="T",
+                        help="stage 1: compare the mean head (and levels) over the outputs from time T "
+                             "on (default: the last output)")
     args = parser.parse_args()
     import matplotlib
     matplotlib.use("Agg")
@@ -73,7 +104,7 @@ def main():
     if args.forchheimer:
         alpha, beta, nu, d, g = args.forchheimer
         resistance = dict(alpha=alpha, beta=beta, nu=nu, d=d, g=g)
-    spheres, head, ref, geo = compare(args.out, geometry, resistance=resistance)
+    spheres, head, ref, geo = compare(args.out, geometry, resistance=resistance, mean_from=args.mean_from)
     dh = geo["h_sea"] - geo["h_harbour"]
     ok = np.isfinite(ref)
     err = np.abs(head - ref)[ok] / dh

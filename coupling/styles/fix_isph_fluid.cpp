@@ -82,6 +82,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"free_surface", "ratio", "0.95", "density ratio below which p = 0 (free surface)"},
       {"unsaturated", "ratio", "0",
        "in porous zones, water below this density ratio next to a free-surface particle gets p = 0 too; 0: off"},
+      {"porous_surface", "local|connected", "local",
+       "in porous zones, the density test's free-surface particles: as found (local), or only where their group of free-surface particles reaches open water or holds half a kernel's worth (connected)"},
       {"pressure_gradient", "corrected|symmetric|difference", "corrected",
        "pressure gradient of the corrector (symmetric is the paper's Eq. (29))"},
       {"gradient_correction", "auto|all|surface|cut", "auto",
@@ -315,6 +317,12 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       if (!(s.unsaturated_ratio >= 0.0 && s.unsaturated_ratio < 1.0))
         fail("keyword 'unsaturated' expects 0 <= ratio < 1 (of eps rho_f)");
     }
+    else if (key == "porous_surface") {
+      const std::string w = word(k++, "porous_surface");
+      if (w == "local") s.porous_surface_connected = false;
+      else if (w == "connected") s.porous_surface_connected = true;
+      else fail("keyword 'porous_surface' expects local or connected, got '" + w + "'");
+    }
     else if (key == "pressure_gradient") {
       const std::string w = word(k++, "pressure_gradient");
       if (w == "corrected") s.pressure_gradient = isph::GradientForm::corrected;
@@ -449,7 +457,9 @@ void FixIsphFluid::build_fluid(const isph::FluidSettings &s) {
   });
   if (fluid == 0) error->all(FLERR, "fix isph/fluid: the fill regions hold no lattice site of the box");
   solver_->build_walls();
-  if (!solid.empty()) solver_->add_solid([&](const isph::Vec3 &r) { return inside_any(solid, r); });
+  // The solver keeps the obstacles' test for the run (FluidSolver::keep_out_of_obstacle): by
+  // value; the regions themselves live as long as LIGGGHTS.
+  if (!solid.empty()) solver_->add_solid([solid, inside_any](const isph::Vec3 &r) { return inside_any(solid, r); });
   for (const auto &zone : porous_zones_) {
     Region *reg = region(zone.region);
     if (solver_->add_porous_zone([&](const isph::Vec3 &r) { return reg->match(r.x, r.y, r.z) != 0; },
@@ -538,6 +548,8 @@ void FixIsphFluid::report_settings() {
       << "  free surface below " << s.free_surface_ratio << " of eps rho_f";
   if (s.unsaturated_ratio > 0.0)
     out << " (in porous zones also below " << s.unsaturated_ratio << " next to the surface: unsaturated)";
+  if (s.porous_surface_connected)
+    out << " (in porous zones only in a surface reaching open water or of half a kernel's worth: porous_surface connected)";
   out << "; pressure gradient "
       << (s.pressure_gradient == isph::GradientForm::corrected
               ? "corrected"
@@ -815,6 +827,7 @@ void FixIsphFluid::end_of_step() {
   }
   wall_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ppe_iterations_ += solver_->last_step().ppe.iterations;
+  porous_surface_kept_interior_ += solver_->last_step().porous_surface_kept_interior;
   ++steps_taken_;
   check_ppe();
   check_time_step();
@@ -896,9 +909,13 @@ void FixIsphFluid::post_run() {
   // The position update's safeguards (FluidSolver::reflect_at_box_walls, keep_off_moving_walls,
   // keep_pairs_apart): how often the scheme alone did not keep the water in place.
   const auto &report = solver_->last_step();
-  std::snprintf(line, sizeof line, "fix isph/fluid safeguards: wall reflections %ld, particles set apart %ld\n",
+  std::snprintf(line, sizeof line, "fix isph/fluid safeguards: wall reflections %ld, particles set apart %ld",
                 report.wall_reflections, report.set_apart);
-  utils_print(line);
+  std::string safeguards = line;
+  if (solver_->settings().porous_surface_connected)
+    safeguards += ", porous-zone surface flags lifted " + std::to_string(porous_surface_kept_interior_) +
+                  " (particle-steps; porous_surface connected)";
+  utils_print(safeguards + "\n");
 }
 
 double FixIsphFluid::compute_vector(int n) {

@@ -109,6 +109,7 @@ private:
   double wall_seconds_ = 0.0; // wall time spent in fluid steps
   double coupling_seconds_ = 0.0; // of which in the couplers' before/after_fluid_step
   long ppe_iterations_ = 0;   // summed over fluid steps
+  long porous_surface_kept_interior_ = 0; // porous_surface connected: flags lifted, summed over fluid steps
   long steps_taken_ = 0;      // fluid steps taken by this fix (a restart's count from its start)
   long progress_step_ = -1;   // fluid step of the last progress() evaluation
   std::chrono::steady_clock::time_point progress_clock_;

@@ -73,6 +73,22 @@ private:
   std::vector<std::uint32_t> parent_;
 };
 
+// The groups of the first n particles for which member(i) holds, joined by their pairs within
+// cluster_link_q h (cluster_linked): the interior clusters and the porous zones' surface groups
+// of detect_free_surface (serial runs).
+template <class Member>
+DisjointSets linked_groups(const Neighbourhood &nb, std::size_t n, Member member) {
+  DisjointSets groups(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!member(i)) continue;
+    for (auto k = nb.list.begin(i); k < nb.list.end(i); ++k) {
+      const auto j = nb.list[k];
+      if (member(j) && cluster_linked(nb, i, j)) groups.join(i, j);
+    }
+  }
+  return groups;
+}
+
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -275,6 +291,7 @@ std::size_t FluidSolver::add_solid(const std::function<bool(const Vec3 &)> &soli
     particles_.add(next_id_++, Kind::wall, r, mass);
     ++added;
   });
+  if (added > 0) solid_obstacles_.push_back(solid);
   return added;
 }
 
@@ -911,6 +928,8 @@ void FluidSolver::detect_free_surface() {
   const Neighbourhood nb = neighbourhood();
   const bool unsaturated = settings_.unsaturated_ratio > 0.0 && porous();
   if (unsaturated) unsaturated_.assign(n, 0); // read by mark_unsaturated only
+  const bool connected = settings_.porous_surface_connected && porous();
+  if (connected) porous_candidate_.assign(n, 0); // read by keep_connected_porous_surface only
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) { particles_.free_surface[i] = 0; continue; }
@@ -933,7 +952,9 @@ void FluidSolver::detect_free_surface() {
         unsaturated_[i] = !surface && particles_.apparent_density[i] < settings_.unsaturated_ratio * target;
     }
     particles_.free_surface[i] = surface || (count < fewest && !compressed(i));
+    if (connected) porous_candidate_[i] = surface && particles_.porosity[i] < 1.0 && count >= fewest;
   }
+  if (connected) keep_connected_porous_surface(); // collective in decomposed runs
   if (unsaturated) mark_unsaturated(); // collective in decomposed runs
   // Interior water (not compressed) in a cluster of fewer than half a kernel's worth of
   // particles (a lone particle skating along a wall into a corner or up a wall, where the wall
@@ -950,19 +971,81 @@ void FluidSolver::detect_free_surface() {
     mark_small_clusters_across_ranks(smallest);
     return;
   }
-  DisjointSets clusters(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!interior(i)) continue;
-    for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
-      const auto j = neighbours_[k];
-      if (interior(j) && cluster_linked(nb, i, j)) clusters.join(i, j);
-    }
-  }
+  DisjointSets clusters = linked_groups(nb, n, interior);
   std::vector<std::uint32_t> members(n, 0);
   for (std::size_t i = 0; i < n; ++i)
     if (interior(i)) ++members[clusters.root(i)];
   for (std::size_t i = 0; i < n; ++i)
     if (interior(i) && members[clusters.root(i)] < smallest && !compressed(i)) surface[i] = 1;
+}
+
+// porous_surface connected: a free-surface particle of a porous zone by the density test alone
+// (porous_candidate_) keeps its flag only if its group of free-surface particles (linked by
+// pairs within cluster_link_q h, as the clusters below) holds a free-surface particle of open
+// water or has at least half a kernel's worth of members (a water table inside a bed, with no
+// open water, is such a sheet); the others are interior rows. Measured on the breakwater's
+// stage 1 at water's viscosity (nu = 0.01 cm2/s, r0 = 1 cm, session 18): the stream under the
+// caisson leaves bands of the mound's water at 0.93-0.94 of eps rho_f with an empty umbrella
+// on one side (17 water neighbours where the saturated mound has ~28); a row of five of them
+// across the slab took p = 0 for 1-4 steps, and the head of every piezometer in the mound fell
+// by up to 5 cm (of the 14.5 cm head difference) and came back. No air reaches them; as PPE
+// rows they take the pressure that closes the gap.
+void FluidSolver::keep_connected_porous_surface() {
+  const std::size_t n = owned();
+  const std::size_t smallest = std::max<std::size_t>(3, static_cast<std::size_t>(lattice_neighbours_ / 2));
+  auto &surface = particles_.free_surface;
+  const auto flagged = [&](std::size_t i) { return particles_.kind[i] == Kind::fluid && surface[i] != 0; };
+  const auto open_water = [&](std::size_t i) { return flagged(i) && particles_.porosity[i] >= 1.0; };
+  long lifted = 0;
+  if (decomposition_) {
+    const Decomposition &d = *decomposition_;
+    d.update_ghosts(surface);
+    std::vector<std::int64_t> key(particles_.size(), -1);
+    for (std::size_t i = 0; i < key.size(); ++i)
+      if (flagged(i)) key[i] = particles_.id[i];
+    const std::vector<std::int64_t> cluster = clusters_linked(key);
+    std::vector<std::int64_t> labels;
+    for (std::size_t i = 0; i < n; ++i)
+      if (key[i] >= 0) labels.push_back(cluster[i]);
+    labels = d.union_over_ranks(std::move(labels)); // sorted, each label once
+    const auto index = [&labels](std::int64_t label) {
+      return static_cast<std::size_t>(std::lower_bound(labels.begin(), labels.end(), label) - labels.begin());
+    };
+    std::vector<double> members(labels.size(), 0.0), anchors(labels.size(), 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (key[i] < 0) continue;
+      members[index(cluster[i])] += 1.0;
+      if (open_water(i)) anchors[index(cluster[i])] += 1.0;
+    }
+    d.sum(members);
+    d.sum(anchors);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!porous_candidate_[i] || key[i] < 0) continue;
+      const std::size_t c = index(cluster[i]);
+      if (anchors[c] > 0.0 || members[c] >= static_cast<double>(smallest)) continue;
+      surface[i] = 0;
+      ++lifted;
+    }
+    lifted = static_cast<long>(d.sum(static_cast<long long>(lifted)));
+    d.update_ghosts(surface);
+  } else {
+    DisjointSets links = linked_groups(neighbourhood(), n, flagged);
+    std::vector<std::uint32_t> members(n, 0);
+    std::vector<std::uint8_t> anchored(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!flagged(i)) continue;
+      ++members[links.root(i)];
+      if (open_water(i)) anchored[links.root(i)] = 1;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!porous_candidate_[i] || !flagged(i)) continue;
+      const auto root = links.root(i);
+      if (anchored[root] || members[root] >= smallest) continue;
+      surface[i] = 0;
+      ++lifted;
+    }
+  }
+  porous_surface_kept_interior_ = lifted;
 }
 
 // Sparse covered water in a porous zone (unsaturated_ flags it in detect_free_surface) next to
@@ -1707,7 +1790,9 @@ void FluidSolver::correct(double dt) {
     if (kind[i] != Kind::fluid) continue;
     // The intrinsic velocity with the porosity of the particle's apparent volume (see
     // operator_density), so that the particles spread as their apparent volumes swell.
-    particles_.position[i] = reflect_at_box_walls(particles_.position[i] + v[i] * (dt / porosity[i]), v[i]);
+    const Vec3 moved = reflect_at_box_walls(particles_.position[i] + v[i] * (dt / porosity[i]), v[i]);
+    if (!solid_obstacles_.empty() && inside_obstacle(moved)) keep_out_of_obstacle(nb, i, v[i]);
+    else particles_.position[i] = moved;
   }
   if (s.closest_approach > 0.0) keep_pairs_apart();
   if (!wall_blocks_.empty()) keep_off_moving_walls(dt);
@@ -1879,6 +1964,44 @@ void FluidSolver::estimate_added_mass(double dt) {
     for (int r = 0; r < rows; ++r) response[particles_.id[ppe_particle_[r]]] = start[r];
     wall_blocks_[b].added_mass = mass;
   }
+}
+
+// Safeguard for solid obstacles (add_solid), as the reflection above is for the box faces: a
+// position update that would put water inside an obstacle's region is not made; the particle
+// stays where it is and loses the part of its velocity toward the nearest obstacle wall
+// particle (the count is reported with the wall reflections). The pressure holds water off an
+// obstacle only while it pushes: in the breakwater's stage 1 at water's viscosity (nu = 0.01
+// cm2/s, session 18) water leaving the harbour crest beside the caisson's face went to a
+// suction of -1.3e4 dyn/cm2 in 14 steps (its neighbours above gone), was drawn into the face
+// (the wall pressure mirrors the particle's own, so a suction does not push back), slipped
+// between the face's wall particles (a point midway between two of them is r0/2 from both, so
+// no distance test on the particles closes the lattice) and crossed the block at 54 cm/s.
+bool FluidSolver::inside_obstacle(const Vec3 &r) const {
+  for (const auto &solid : solid_obstacles_)
+    if (solid(r)) return true;
+  return false;
+}
+
+void FluidSolver::keep_out_of_obstacle(const Neighbourhood &nb, std::size_t i, Vec3 &v) {
+  double nearest = std::numeric_limits<double>::infinity();
+  Vec3 normal;
+  for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
+    const auto j = neighbours_[k];
+    if (particles_.kind[j] != Kind::wall || !inside_obstacle(particles_.position[j])) continue;
+    const Vec3 r = nb.r_ij(j, i); // from the wall particle to i
+    const double d = norm(r);
+    if (d < nearest && d > 0.0) {
+      nearest = d;
+      normal = r / d;
+    }
+  }
+  if (std::isfinite(nearest)) {
+    const double into = dot(v, normal);
+    if (into < 0.0) v -= normal * into;
+  } else {
+    v = Vec3(); // no obstacle particle in reach (a step of more than r_e): stop
+  }
+  ++wall_reflections_;
 }
 
 // Safeguard for moving walls, as the reflection above is for the box faces: a water particle
@@ -2386,6 +2509,7 @@ StepReport FluidSolver::step(double dt) {
   // doubles below 2^53).
   report.wall_reflections = wall_reflections_;
   report.set_apart = set_apart_;
+  report.porous_surface_kept_interior = porous_surface_kept_interior_;
   if (decomposition_) {
     std::vector<double> counts{static_cast<double>(wall_reflections_), static_cast<double>(set_apart_)};
     decomposition_->sum(counts);

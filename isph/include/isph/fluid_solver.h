@@ -29,6 +29,7 @@ struct StepReport {
   std::size_t pinned = 0;           // floating PPE groups (no free surface): lowest p set to 0
   long wall_reflections = 0;        // particles reflected at a wall face since the start
   long set_apart = 0;               // water particles set apart from a too close one since the start
+  long porous_surface_kept_interior = 0; // this step: porous-zone surface flags with no link to open water, lifted (porous_surface connected)
   double dt_limit_cfl = 0.0;     // 0.25 h / v_max (cfl from the settings)
   double dt_limit_viscous = 0.0; // 0.125 h^2 / nu
 };
@@ -172,7 +173,8 @@ public:
   // Adds the wall layers outside the box faces the settings ask for. Returns the count.
   std::size_t build_walls();
   // Turns lattice sites inside the box where solid(x) holds into wall particles (obstacles),
-  // removing any fluid there. Returns the count.
+  // removing any fluid there. Returns the count. The solver keeps solid (a copy) to hold the
+  // water out of the obstacle at every position update: it must stay valid for the run.
   std::size_t add_solid(const std::function<bool(const Vec3 &)> &solid);
 
   // Adds a fixed porous zone: solid points with V_s = (1 - porosity) r0^d and diameter d50 on
@@ -283,6 +285,7 @@ private:
   void compute_density();
   void detect_free_surface();
   void mark_unsaturated();
+  void keep_connected_porous_surface();
   void mark_small_clusters_across_ranks(std::size_t smallest);
   std::vector<std::int64_t> clusters_linked(const std::vector<std::int64_t> &key) const;
   void predict(double dt);
@@ -311,6 +314,8 @@ private:
   // p_w - p_i for fluid particle i and wall particle j, r = x_j - x_i (top of fluid_solver.cpp).
   double wall_extension(std::size_t i, std::size_t j, const Vec3 &r, double dt) const;
   void keep_off_moving_walls(double dt);
+  bool inside_obstacle(const Vec3 &r) const;
+  void keep_out_of_obstacle(const Neighbourhood &nb, std::size_t i, Vec3 &v);
   void keep_pairs_apart();
   bool compressed(std::size_t i) const;
   Vec3 reflect_at_box_walls(Vec3 r, Vec3 &v);
@@ -403,6 +408,9 @@ private:
   std::vector<Vec3> hydraulic_gradient_;
   std::vector<std::uint8_t> active_; // fluid flags handed to the neighbour search
   std::vector<std::uint8_t> unsaturated_; // sparse covered water in a porous zone (detect_free_surface)
+  std::vector<std::uint8_t> porous_candidate_; // porous-zone surface by the density test alone (detect_free_surface)
+  long porous_surface_kept_interior_ = 0; // such particles kept interior this step (keep_connected_porous_surface)
+  std::vector<std::function<bool(const Vec3 &)>> solid_obstacles_; // add_solid's regions (keep_out_of_obstacle)
   std::vector<int> ppe_row_; // PPE row of each particle, -1 for none
   std::vector<std::size_t> ppe_particle_;
   std::vector<std::vector<int>> floating_; // PPE rows of each group with no free surface

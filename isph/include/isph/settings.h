@@ -72,6 +72,14 @@ struct FluidSettings {
   // unsaturated seepage front: a free-surface particle whether or not water covers it
   // (FluidSolver::detect_free_surface); 0: off (the default; keyword unsaturated).
   double unsaturated_ratio = 0.0;
+  // In a porous zone the density test (with its covered-outward check) flags water at the edge of
+  // a void as free surface, p = 0, although no air reaches it (a stretched band of the flow
+  // under the breakwater's caisson at water's viscosity). With this on, such a particle stays a
+  // free-surface particle only if its group of free-surface particles reaches open water or
+  // holds half a kernel's worth of particles; the neighbour count's particles keep their flag
+  // (FluidSolver::keep_connected_porous_surface).
+  // false: off (the default; keyword porous_surface connected).
+  bool porous_surface_connected = false;
   GradientForm pressure_gradient = GradientForm::corrected;
   // With the corrected form: where the correction applies (FluidSolver::correct explains both).
   GradientCorrection gradient_correction = GradientCorrection::automatic;

@@ -39,6 +39,7 @@ struct Row {
   double x, y, p;
   std::uint8_t kind;
   double eps, head; // porosity Eq. (32), piezo head Eq. (56) (porous scenes; else 1, 0)
+  std::uint8_t free_surface;
 };
 
 // The owned particles of every rank (a serial solver's own), sorted by id.
@@ -48,7 +49,7 @@ std::vector<Row> gathered(const isph::FluidSolver &fluid) {
   for (std::size_t i = 0; i < fluid.owned(); ++i)
     mine.push_back({p.id[i], p.position[i].x, p.position[i].y, p.pressure[i],
                     static_cast<std::uint8_t>(p.kind[i]), p.porosity[i],
-                    fluid.porous() ? fluid.piezo_head()[i] : 0.0});
+                    fluid.porous() ? fluid.piezo_head()[i] : 0.0, p.free_surface[i]});
   auto all = fluid.decomposed() ? all_gather(mine) : mine;
   std::sort(all.begin(), all.end(), [](const Row &a, const Row &b) { return a.id < b.id; });
   return all;
@@ -206,11 +207,12 @@ TEST(FluidDecomposed, ClosedTankFloatingGroupMatchesSerial) {
 // Measured (r0 units, rho g H units): hypre-amg at 2 / 4 ranks 4.4e-11 / 3.9e-11 in position,
 // 4.1e-10 / 4.3e-10 in pressure; isph-cg 9e-14 / 4e-13 and 3e-14 / 1e-13; 2 max h_i reached
 // 1.35 r_e.
-void compare_porous_with_serial(const std::string &backend, bool unsaturated = false) {
+void compare_porous_with_serial(const std::string &backend, bool unsaturated = false, bool connected = false) {
   const int steps = 200;
   const double H_water = 0.16, layer = 0.04, column = 0.16;
   auto s = dam_break_settings(backend);
   if (unsaturated) s.unsaturated_ratio = 0.8; // the Liu deck's (one more ghost exchange a step)
+  s.porous_surface_connected = connected;      // the groups of surface particles over the ranks
   isph::FluidSolver serial(s), decomposed(s);
   for (auto *fluid : {&serial, &decomposed}) {
     fluid->fill([&](const Vec3 &r) { return r.x < column && r.y < H_water; });
@@ -226,11 +228,15 @@ void compare_porous_with_serial(const std::string &backend, bool unsaturated = f
   for (std::size_t i = 0; i < decomposed.owned(); ++i) water_here[0] += decomposed.particles().kind[i] == isph::Kind::fluid;
   for (int count : all_gather(water_here)) EXPECT_GT(count, 0); // every rank holds water
   int iterations_serial = 0, iterations_decomposed = 0;
+  long lifted_serial = 0, lifted_decomposed = 0; // porous_surface connected: flags lifted
   double widest = 0.0; // the largest search radius 2 max h_i of the run, in r_e = 2 h
   for (int k = 0; k < steps; ++k) {
-    iterations_serial += serial.step(dt).ppe.iterations;
+    const auto serial_report = serial.step(dt);
+    iterations_serial += serial_report.ppe.iterations;
+    lifted_serial += serial_report.porous_surface_kept_interior;
     const auto report = decomposed.step(dt);
     iterations_decomposed += report.ppe.iterations;
+    lifted_decomposed += report.porous_surface_kept_interior;
     ASSERT_TRUE(report.ppe.converged) << "step " << k + 1;
     widest = std::max(widest, decomposed.decomposition()->cutoff() / s.support());
   }
@@ -251,14 +257,14 @@ void compare_porous_with_serial(const std::string &backend, bool unsaturated = f
   }
   const auto ds = serial.diagnostics(), dd = decomposed.diagnostics();
   if (world_rank() == 0)
-    std::printf("[ measured ] porous dam break%s, %s at %d ranks vs serial, %d steps: max |dx| %.3e r0, "
+    std::printf("[ measured ] porous dam break%s%s, %s at %d ranks vs serial, %d steps: max |dx| %.3e r0, "
                 "max |dp| %.3e rho g H, max |d eps| %.3e, max |d head| %.3e H, PPE iterations %d vs %d, "
                 "volume %.9f vs %.9f, search radius up to %.3f r_e, lowest eps %.3f, water beyond the "
-                "column down to y = %.4f m\n",
-                unsaturated ? " (unsaturated 0.8)" : "", backend.c_str(), world_size(), steps, dx / r0,
-                dp / scale, deps, dhead / H_water,
+                "column down to y = %.4f m, porous surface flags lifted %ld vs %ld\n",
+                unsaturated ? " (unsaturated 0.8)" : "", connected ? " (porous_surface connected)" : "",
+                backend.c_str(), world_size(), steps, dx / r0, dp / scale, deps, dhead / H_water,
                 iterations_decomposed, iterations_serial, dd.volume, ds.volume, widest, lowest_eps,
-                deepest);
+                deepest, lifted_decomposed, lifted_serial);
   EXPECT_LT(dx, 1e-3 * r0);
   EXPECT_LT(dp, 1e-2 * scale);
   EXPECT_LT(deps, 1e-6);
@@ -270,6 +276,7 @@ void compare_porous_with_serial(const std::string &backend, bool unsaturated = f
   EXPECT_NEAR(dd.volume, ds.volume, 1e-6 * ds.volume);
   EXPECT_NEAR(dd.kinetic_energy, ds.kinetic_energy, 1e-3 * ds.kinetic_energy);
   EXPECT_NEAR(dd.max_speed, ds.max_speed, 1e-3 * ds.max_speed);
+  EXPECT_EQ(lifted_decomposed, lifted_serial); // the same flags lifted, step by step summed
 }
 
 TEST(FluidDecomposed, PorousDamBreakMatchesSerialHypre) { compare_porous_with_serial("hypre-amg"); }
@@ -278,6 +285,10 @@ TEST(FluidDecomposed, PorousDamBreakMatchesSerialJacobiCg) { compare_porous_with
 
 TEST(FluidDecomposed, PorousDamBreakUnsaturatedMatchesSerialJacobiCg) {
   compare_porous_with_serial("isph-cg", true);
+}
+
+TEST(FluidDecomposed, PorousDamBreakConnectedSurfaceMatchesSerialJacobiCg) {
+  compare_porous_with_serial("isph-cg", false, true);
 }
 
 // The coupling decomposed: the dam break of compare_with_serial with a bed of DEM-like grains
@@ -426,6 +437,55 @@ TEST(FluidDecomposed, CoupledDamBreakMatchesSerialJacobiCgPaperExchange) {
 
 TEST(FluidDecomposed, CoupledDamBreakWithPorosityRateMatchesSerialJacobiCg) {
   compare_coupled_with_serial("isph-cg", isph::GrainExchange::pairwise, true);
+}
+
+// porous_surface connected over the ranks (FluidSolver::keep_connected_porous_surface): the
+// scene of tests/unit/isph/test_porous_surface.cpp (2-d, r0 = 1 cm, water to 0.25 m over a
+// porous bed below 0.15 m, a cavity of two sites in the bed right of x = 0.095 m, y = 0.055 m,
+// which the sub-boxes of 2 and 4 ranks cut at x = 0.1 m). The water at the cavity's edge is
+// flagged by the density test; with the option it is interior, and every particle's flag is
+// the serial solver's.
+TEST(FluidDecomposed, PorousSurfaceConnectedFlagsMatchSerial) {
+  const double spacing = 0.01;
+  const Vec3 edge(0.095, 0.055, 0.0);
+  const auto cavity = [&](const Vec3 &r) {
+    return std::abs(r.y - edge.y) < 1e-9 && (std::abs(r.x - edge.x - spacing) < 1e-9 ||
+                                            std::abs(r.x - edge.x - 2.0 * spacing) < 1e-9);
+  };
+  const auto build = [&](isph::FluidSolver &fluid) {
+    fluid.fill([&](const Vec3 &r) { return r.y < 0.25 && !cavity(r); });
+    fluid.add_porous_zone([](const Vec3 &r) { return r.y < 0.15; }, 0.5, 0.001);
+  };
+  isph::FluidSettings s;
+  s.dimension = 2;
+  s.spacing = spacing;
+  s.density = 1000.0;
+  s.viscosity = 1e-6;
+  s.ppe_solver = "isph-cg";
+  s.box.lo = Vec3(0.0, 0.0, -0.5 * spacing); // one cell across z: the grid splits x and y
+  s.box.hi = Vec3(0.2, 0.3, 0.5 * spacing);
+  isph::FluidSolver local(s);
+  s.porous_surface_connected = true;
+  isph::FluidSolver serial(s), decomposed(s);
+  for (auto *fluid : {&local, &serial, &decomposed}) build(*fluid);
+  decomposed.decompose(Decomposition::regular_grid(MPI_COMM_WORLD, s.box));
+  for (auto *fluid : {&local, &serial, &decomposed}) fluid->update_neighbours_and_density();
+  const auto a = gathered(serial), b = gathered(decomposed), c = gathered(local);
+  ASSERT_EQ(a.size(), b.size());
+  long differ = 0, lifted = 0, at = -1;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    differ += a[k].free_surface != b[k].free_surface;
+    lifted += c[k].free_surface && !a[k].free_surface;
+    if (std::abs(a[k].x - edge.x) < 1e-9 && std::abs(a[k].y - edge.y) < 1e-9) at = static_cast<long>(k);
+  }
+  ASSERT_GE(at, 0);
+  EXPECT_TRUE(c[at].free_surface);  // the premise: flagged by the density test alone
+  EXPECT_FALSE(a[at].free_surface); // interior with the option
+  EXPECT_GE(lifted, 1);
+  EXPECT_EQ(differ, 0);
+  if (world_rank() == 0)
+    std::printf("[ measured ] porous_surface connected at %d ranks: %ld flags lifted, %ld differ from serial\n",
+                world_size(), lifted, differ);
 }
 
 // What is not decomposed is refused on every rank, naming it.
