@@ -987,9 +987,9 @@ void FluidSolver::detect_free_surface() {
 // stage 1 at water's viscosity (nu = 0.01 cm2/s, r0 = 1 cm, session 18): the stream under the
 // caisson leaves bands of the mound's water at 0.93-0.94 of eps rho_f with an empty umbrella
 // on one side (17 water neighbours where the saturated mound has ~28); a row of five of them
-// across the slab took p = 0 for 1-4 steps, and the head of every piezometer in the mound fell
-// by up to 5 cm (of the 14.5 cm head difference) and came back. No air reaches them; as PPE
-// rows they take the pressure that closes the gap.
+// across the slab turned free surface (p = 0), or back, and the heads of all the piezometers
+// in the mound jumped together by 1-21 cm (of the 14.5 cm head difference) and came back over
+// 5-12 steps. No air reaches them; as PPE rows they take the pressure that closes the gap.
 void FluidSolver::keep_connected_porous_surface() {
   const std::size_t n = owned();
   const std::size_t smallest = std::max<std::size_t>(3, static_cast<std::size_t>(lattice_neighbours_ / 2));
