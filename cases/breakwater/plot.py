@@ -42,7 +42,9 @@ def compare(out_dir, geometry, dx=0.25, resistance=None, mean_from=None):
         fluid = [entry for entry in fluid if entry[1] >= mean_from - 1e-9]
         if not fluid:
             raise ValueError(f"plot.py: no fluid output of {out_dir} at t >= {mean_from}")
-    by_step = {stages.read_dump(path)[1]: path for path in stages.dumps(out_dir)}
+    # The dumps by step from their names (spheres.<step>.dump, as stages.dumps orders them):
+    # only the ones compared are read.
+    by_step = {int(path.name.split(".")[1]): path for path in stages.dumps(out_dir)}
     missing = [step for step, _, _ in fluid if step not in by_step]
     if missing:
         raise ValueError(f"plot.py: no sphere dump at the fluid output steps {missing[:5]} of {out_dir}"
@@ -52,13 +54,12 @@ def compare(out_dir, geometry, dx=0.25, resistance=None, mean_from=None):
         order = np.argsort(d["id"])
         return {name: column[order] for name, column in d.items()}
 
-    spheres = by_id(by_step[fluid[-1][0]])
-    if len(fluid) > 1:
-        heads = [by_id(by_step[step]) for step, _, _ in fluid]
-        for other in heads:
-            if not np.array_equal(other["id"], spheres["id"]):
-                raise ValueError("plot.py: the sphere dumps list other spheres (stage 1's are fixed)")
-        spheres["f_seep[14]"] = np.mean([other["f_seep[14]"] for other in heads], axis=0)
+    heads = [by_id(by_step[step]) for step, _, _ in fluid]
+    spheres = dict(heads[-1])
+    for other in heads:
+        if not np.array_equal(other["id"], spheres["id"]):
+            raise ValueError("plot.py: the sphere dumps list other spheres (stage 1's are fixed)")
+    spheres["f_seep[14]"] = np.mean([other["f_seep[14]"] for other in heads], axis=0)
     geo = dict(geometry)
     levels = np.array([stages.basin_head(path, geometry) for _, _, path in fluid])
     geo["h_sea"], geo["h_harbour"] = (float(v) for v in levels.mean(axis=0))
