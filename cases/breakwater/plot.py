@@ -111,6 +111,7 @@ def main():
     err = np.abs(head - ref)[ok] / dh
     print(f"breakwater stage 1: {ok.sum()} spheres, |H - H_ref| / dh median {np.median(err):.3f}, "
           f"90th percentile {np.percentile(err, 90):.3f}; within 5 %: {(err < 0.05).mean():.1%}")
+    reference = "Darcy" if resistance is None else "Forchheimer"
     ht = (head - geo["h_harbour"]) / dh
     ht_ref = (ref - geo["h_harbour"]) / dh
     x, z = spheres["x"], spheres["z"]
@@ -125,8 +126,9 @@ def main():
         band = mid & (np.abs(z - zc) < 0.3) & np.isfinite(ht_ref)
         order = np.argsort(x[band])
         axes[1].plot(x[band][order], ht[band][order], ".", color=colour, ms=3, label=f"ISPH z = {zc}")
-        axes[1].plot(x[band][order], ht_ref[band][order], "-", color=colour, lw=1, label=f"Darcy z = {zc}")
-    axes[1].set(xlabel="x (cm)", ylabel="h_t", title="normalised head along the mound")
+        axes[1].plot(x[band][order], ht_ref[band][order], "-", color=colour, lw=1, label=f"{reference} z = {zc}")
+    when = "last output" if args.mean_from is None else f"mean from t = {args.mean_from:g} s"
+    axes[1].set(xlabel="x (cm)", ylabel="h_t", title=f"normalised head along the mound ({when})")
     axes[1].legend(fontsize=7, ncol=3)
     fig.tight_layout()
     fig.savefig(args.out / "head.png", dpi=120)

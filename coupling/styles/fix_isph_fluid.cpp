@@ -103,6 +103,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"level", "x0 x1 z", "none",
        "hold the water between x0 and x1 (full width, from the floor) at level z (repeatable)"},
       {"level_rate", "dz/dt zmax", "0", "the last level rises at dz/dt up to zmax (time from the start)"},
+      {"level_damping", "tau", "none",
+       "the last level zone is a sponge too: resistance c u, c = s^2 / tau, s from 0 at its edge facing the scene to 1 at the box's side"},
       {"probe", "x y z", "none", "pressure sensor at a point: 1 column, p (repeatable)"},
       {"piezometer", "x y z", "none", "piezometer at a point: 2 columns, p and piezo head Eq. (56) (repeatable)"},
       {"wave_gauge", "x", "none", "free-surface elevation at x over the whole width: 1 column (repeatable)"},
@@ -390,6 +392,11 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       s.levels.back().level_max = number(k + 1, "level_rate");
       k += 2;
     }
+    else if (key == "level_damping") {
+      if (s.levels.empty()) fail("keyword 'level_damping' must follow a 'level' keyword");
+      s.levels.back().damping_time = number(k++, "level_damping");
+      if (!(s.levels.back().damping_time > 0.0)) fail("keyword 'level_damping' expects a time > 0");
+    }
     else if (key == "probe" || key == "piezometer") {
       const isph::Vec3 point(number(k, key.c_str()), number(k + 1, key.c_str()), number(k + 2, key.c_str()));
       sensors_.push_back({key == "probe" ? Sensor::Type::probe : Sensor::Type::piezometer, point});
@@ -529,10 +536,12 @@ void FixIsphFluid::report_settings() {
         << (s.viscosity > 0.0 ? "" : " (inactive: nu = 0 turns the viscous term off)") << "\n";
   // The other effects, each once: the coupling fixes (in the order they joined) and level control.
   for (const auto *c : couplers_) out << "  " << c->effect() << "\n";
-  for (const auto &zone : s.levels)
+  for (const auto &zone : s.levels) {
     out << "  level control: water between " << zone.lo << " and " << zone.hi << " held at " << zone.level
-        << (zone.rate != 0.0 ? " rising at " + std::to_string(zone.rate) + " to " + std::to_string(zone.level_max) : std::string())
-        << "\n";
+        << (zone.rate != 0.0 ? " rising at " + std::to_string(zone.rate) + " to " + std::to_string(zone.level_max) : std::string());
+    if (zone.damping_time > 0.0) out << ", damped (sponge time " << zone.damping_time << " at the box's side)";
+    out << "\n";
+  }
   out
       << "  dimension " << s.dimension << ", r0 " << s.spacing << ", h " << s.h() << ", r_e "
       << s.support() << ", eta^2 " << 1e-4 * 0.25 * s.h() * s.h() << "\n"

@@ -1138,7 +1138,9 @@ std::vector<std::int64_t> FluidSolver::clusters_linked(const std::vector<std::in
 //   v_D* = [C_r/eps v_D^n + dt (g + nu_E lap v_D^n)] / beta_i,
 // and the corrector divides by the same beta_i, so a dt >> 1 (fine sand) stays stable and the
 // steady state is exactly g = (a + b |v_D|) v_D (Darcy-Forchheimer). At eps = 1, beta = 1 and
-// this is v* = v^n + dt (g + nu lap v^n). Wall particles get the predicted velocity described
+// this is v* = v^n + dt (g + nu lap v^n). A level zone's sponge adds its rate c to the
+// resistance, beta_i += dt c (level_damping): not the paper's, a numerical absorber of the
+// buffer zones; it leaves water at rest at rest. Wall particles get the predicted velocity described
 // at the top of this file (divided by the fluid neighbour's beta where it is used).
 void FluidSolver::predict(double dt) {
   const auto &s = settings_;
@@ -1167,6 +1169,8 @@ void FluidSolver::predict(double dt) {
   };
   if (turbulent) compute_eddy_viscosity(nb, wall_value);
   if (grains || porous_scene) ++effect_runs_.resistance;
+  bool sponge = false; // level zones with damping: a linear resistance c in beta_i, implicitly
+  for (const LevelZone &zone : s.levels) sponge = sponge || zone.damping_time > 0.0;
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     if (is_wall(kind[i])) {
@@ -1174,6 +1178,7 @@ void FluidSolver::predict(double dt) {
       continue;
     }
     const double eps = porosity[i];
+    const double damping = sponge ? dt * level_damping(particles_.position[i]) : 0.0;
     Vec3 acceleration = body;
     if (viscous) {
       // Eq. (21) applied to each velocity component with nu_E of Eq. (5); a no-slip wall
@@ -1205,16 +1210,17 @@ void FluidSolver::predict(double dt) {
       const double K = relative_resistance(s.alpha, s.beta, s.viscosity, eps,
                                            particles_.grain_diameter[i], norm(v[i] - solid_darcy));
       resistance_[i] = K;
-      beta_[i] = c_r / eps + dt * K;
+      beta_[i] = c_r / eps + dt * K + damping;
       predicted_velocity_[i] = (v[i] * (c_r / eps) + (acceleration + solid_darcy * K) * dt) / beta_[i];
     } else if (!porous_scene || eps >= 1.0) {
-      predicted_velocity_[i] = v[i] + acceleration * dt;
+      beta_[i] = 1.0 + damping;
+      predicted_velocity_[i] = (v[i] + acceleration * dt) / beta_[i];
     } else {
       const double d50 = particles_.grain_diameter[i];
       const double c_r = inertial_coefficient(eps);                      // Eq. (4)
       const double a = linear_resistance(s.alpha, s.viscosity, eps, d50); // Eq. (7)
       const double b = nonlinear_resistance(s.beta, eps, d50);            // Eq. (8)
-      beta_[i] = c_r / eps + dt * (a + b * norm(v[i]));                   // Eq. (6), implicit
+      beta_[i] = c_r / eps + dt * (a + b * norm(v[i])) + damping;         // Eq. (6), implicit
       predicted_velocity_[i] = (v[i] * (c_r / eps) + acceleration * dt) / beta_[i];
     }
     if (s.dimension == 2) predicted_velocity_[i].z = 0.0;
@@ -2221,6 +2227,23 @@ int FluidSolver::up_axis() const {
   for (int a = 0; a < settings_.dimension; ++a)
     if (g[a] != 0.0) axis = axis < 0 ? a : -2;
   return axis >= 0 && g[axis] < 0.0 ? axis : -1;
+}
+
+// The level zones' sponge at r: c = s^2 / damping_time (LevelZone), the largest over the zones
+// that hold r; 0 outside them. The ramp starts at 0 on the zone's edge that faces the scene, so
+// that a wave entering it meets no step in the resistance to reflect from.
+double FluidSolver::level_damping(const Vec3 &r) const {
+  const auto &s = settings_;
+  double c = 0.0;
+  for (const LevelZone &zone : s.levels) {
+    if (!(zone.damping_time > 0.0)) continue;
+    const double x = r[zone.axis];
+    if (x < zone.lo || x >= zone.hi) continue;
+    const bool face_at_lo = zone.lo - s.box.lo[zone.axis] <= s.box.hi[zone.axis] - zone.hi;
+    const double depth = (face_at_lo ? zone.hi - x : x - zone.lo) / (zone.hi - zone.lo);
+    c = std::max(c, depth * depth / zone.damping_time);
+  }
+  return c;
 }
 
 // The zone's water level: the floor plus the apparent volume of its water particles over its

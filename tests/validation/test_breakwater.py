@@ -41,6 +41,36 @@ def test_stage1_head_matches_darcy(isphdem, tmp_path):
     assert 0.45 < np.median(eps) < 0.5  # the simple cubic packing, 1 - pi/6 = 0.476, inside
 
 
+# Table 1's viscosity: the basins held by the level zones of stages 2-3 with their sponge, the
+# mound's surface test of session 18 (cases/breakwater/README.md, "Water's viscosity").
+WATER = {"nu": 0.01, "t_end": 1.2, "dump_every": 20, "out": "out",
+         "extra": "porous_surface connected level 0 10 26.5 level_damping 0.1"
+                  " level 92.5 100 12 level_damping 0.1"}
+
+
+@pytest.mark.full
+def test_stage1_at_waters_viscosity_matches_forchheimer(isphdem, tmp_path):
+    # At nu = 0.01 cm2/s the seepage is Forchheimer (b U^2 ~ a U), and the flow under the caisson
+    # and out of the harbour crest stays unsteady (the piezometers swing by ~1 cm, 7 % of dh):
+    # the steady reference is compared with the mean head over 0.6-1.2 s (31 outputs).
+    run_script(isphdem, CASE, tmp_path, variables=WATER, timeout=2400)
+    geometry = json.loads((ROOT / "cases" / "breakwater" / "geometry.json").read_text())
+    spheres, head, ref, geo = breakwater.compare(
+        tmp_path / "out", geometry, mean_from=0.6,
+        resistance=dict(alpha=150.0, beta=0.5, nu=0.01, d=0.5, g=981.0))
+    dh = geo["h_sea"] - geo["h_harbour"]
+    ok = np.isfinite(ref)
+    err = np.abs(head - ref)[ok] / dh
+    share = (err < 0.05).mean()
+    print(f"breakwater stage 1 at nu = 0.01: levels {geo['h_sea']:.3f} / {geo['h_harbour']:.3f} cm, "
+          f"{len(err)} spheres, |H - H_ref|/dh median {np.median(err):.4f}, 90th percentile "
+          f"{np.percentile(err, 90):.4f}; within 5 % of dh: {share:.1%}")
+    assert ok.mean() > 0.8  # the reference reaches the spheres (nan only at the rim of the mound)
+    assert share >= 0.9  # the issue's criterion: within 5 % of dh at 90 % of the spheres
+    log = (tmp_path / "log.run").read_text(errors="replace")
+    assert "damped (sponge time 0.1 at the box's side)" in log
+
+
 MOVABLE = {"stage": 3, "inputs": ROOT / "liggghts_inputs",
            "mound_file": ROOT / "cases" / "breakwater" / "mound_seated.dump"}
 

@@ -246,6 +246,7 @@ public:
 
   // The axis along -g, or -1 when gravity is not along an axis of the box (or points up).
   int up_axis() const;
+  double level_damping(const Vec3 &r) const; // the sponge rate c of the level zones at r (1/time)
 
   // Rebuilds neighbour lists and densities at the current positions (for tests and output).
   void update_neighbours_and_density();

@@ -34,6 +34,11 @@ struct LevelZone {
   double lo = 0.0, hi = 0.0;
   double level = 0.0, rate = 0.0;
   double level_max = std::numeric_limits<double>::infinity(); // the end level (a floor if rate < 0)
+  // Damping (a sponge, 0: none): the zone's water feels a linear resistance c u with
+  // c = s^2 / damping_time, s the distance from the zone's inner edge over its width (0 at the
+  // edge facing the scene, 1 at the edge nearer the box's face), so that waves and the stirring
+  // of the particles it adds die out in the zone instead of reflecting into the scene.
+  double damping_time = 0.0;
   double target(double time) const {
     const double z = level + rate * time;
     return rate >= 0.0 ? std::min(z, level_max) : std::max(z, level_max);
