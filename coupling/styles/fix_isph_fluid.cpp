@@ -100,6 +100,8 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"dt_check", "warn|error|off", "warn", "what to do when dt_ISPH exceeds the CFL/viscous limit"},
       {"cfl", "value", "0.25", "CFL number: dt_ISPH <= cfl h / max speed"},
       {"sort_every", "N", "10", "reorder particles by cell every N fluid steps (0: never)"},
+      {"added_mass_every", "N", "1",
+       "moving walls: estimate each block's added mass every N fluid steps (three more PPE solves), the last estimate kept in between"},
       {"level", "x0 x1 z", "none",
        "hold the water between x0 and x1 (full width, from the floor) at level z (repeatable)"},
       {"level_rate", "dz/dt zmax", "0", "the last level rises at dz/dt up to zmax (time from the start)"},
@@ -377,6 +379,10 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     }
     else if (key == "cfl") s.cfl = number(k++, "cfl");
     else if (key == "sort_every") s.sort_every = integer(k++, "sort_every");
+    else if (key == "added_mass_every") {
+      s.added_mass_every = integer(k++, "added_mass_every");
+      if (s.added_mass_every < 1) fail("keyword 'added_mass_every' expects N >= 1");
+    }
     else if (key == "level") {
       isph::LevelZone zone;
       zone.lo = number(k, "level");
@@ -576,7 +582,9 @@ void FixIsphFluid::report_settings() {
   if (s.closest_approach > 0.0) out << "; water pairs kept " << s.closest_approach << " r0 apart";
   out << "\n"
       << "  PPE " << s.ppe_solver << ", tol " << s.ppe.tolerance << ", maxiter "
-      << s.ppe.max_iterations << "\n";
+      << s.ppe.max_iterations;
+  if (s.added_mass_every > 1) out << "; moving walls' added mass estimated every " << s.added_mass_every << " fluid steps";
+  out << "\n";
   if (const isph::Decomposition *d = solver_->decomposition())
     out << "  parallel: fluid decomposed over " << d->ranks() << " ranks (LIGGGHTS's sub-domains, "
         << d->grid()[0] << " x " << d->grid()[1] << " x " << d->grid()[2] << "), ghosts within the kernel support\n";

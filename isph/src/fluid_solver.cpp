@@ -2510,9 +2510,10 @@ StepReport FluidSolver::step(double dt) {
     report.ppe = pressure_solver_->solve(ppe_matrix_, ppe_rhs_, ppe_solution_, settings_.ppe);
   pin_floating_minima(ppe_solution_); // a floating group's lowest pressure is 0
   times_.solve += seconds_since(t0);
-  if (!wall_blocks_.empty()) {
+  if (!wall_blocks_.empty() && (steps_ % settings_.added_mass_every == 0 || !added_mass_estimated_)) {
     t0 = Clock::now();
     estimate_added_mass(dt);
+    added_mass_estimated_ = true;
     times_.added_mass += seconds_since(t0);
   }
   report.ppe_unknowns = decomposition_ ? ppe_global_rows_ : ppe_particle_.size();
@@ -2702,6 +2703,7 @@ void FluidSolver::restore(SolverState st) {
     block.first_id = walls.first_id;
     block.force = std::move(walls.force);
     block.added_mass = walls.added_mass;
+    added_mass_estimated_ = true; // the checkpoint's estimate, as the uninterrupted run keeps it
     wall_blocks_.push_back(std::move(block));
   }
   locate_moving_walls();

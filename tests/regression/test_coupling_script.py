@@ -192,3 +192,35 @@ def test_porosity_rate_counts_the_grains_that_answer_the_pressure(isphdem, tmp_p
         "porosity_rate": "implicit", **hold})
     log = (tmp_path / "log.run").read_text(errors="replace")
     assert f"porosity_rate: {answering} of 288 grains answer the pressure" in log, log[-2000:]
+
+
+@pytest.mark.parametrize("every", [1, 4])
+def test_added_mass_estimated_every_n_fluid_steps(isphdem, tmp_path, every):
+    """fix isph/fluid added_mass_every N: the moving block's added mass (f_walls[4], thermo after
+    each fluid step) is estimated at fluid steps 1, N + 1, 2 N + 1, ... and kept in between; with
+    N = 1 it is new every step. The floating box of cases/floating_box, dropped from the surface."""
+    deck = (ROOT / "cases" / "floating_box" / "in.floating_box").read_text()
+    deck = deck.replace("output_path ${out}", f"output_path ${{out}} added_mass_every {every}")
+    deck = deck.replace("thermo          100", "thermo          10")  # every fluid step
+    script = tmp_path / "in.box"
+    script.write_text(deck)
+    run_script(isphdem, script, tmp_path, variables={
+        "inputs": ROOT / "liggghts_inputs", "t_end": 0.02, "drop": 0.0, "oe": 0, "out": "out"})
+    log = (tmp_path / "log.run").read_text(errors="replace")
+    assert (f"added mass estimated every {every} fluid steps" in log) == (every > 1)
+    table = thermo_table(tmp_path / "log.run")
+    steps, mass = table["Step"], table["walls[4]"]
+    fluid_step = [int(s) // 10 for s in steps]
+    kept = changed = 0
+    for k in range(1, len(mass)):
+        n = fluid_step[k]
+        if n < 2:
+            continue
+        if (n - 1) % every == 0:
+            changed += mass[k] != mass[k - 1]
+        else:
+            assert mass[k] == mass[k - 1], (n, mass[k - 1], mass[k])
+            kept += 1
+    print(f"added_mass_every {every}: {changed} new estimates, {kept} steps kept; M_a {mass[1]:.4g} .. {mass[-1]:.4g} g")
+    assert changed >= (19 // every) - 1  # each new estimate differs from the last (the block sinks)
+    assert kept == (0 if every == 1 else sum(1 for n in range(2, 21) if (n - 1) % every))

@@ -401,6 +401,7 @@ private:
   long particles_added_ = 0, particles_removed_ = 0;
   bool solids_moved_ = false; // solid_bins_ must be rebuilt
   bool prepared_ = false;
+  bool added_mass_estimated_ = false; // this run's first step estimates it whatever the cadence
   bool restored_ = false;
   long removed_by_walls_ = 0;    // water removed where moving walls were placed
   std::vector<std::int64_t> restored_counts_; // the restored state's owned_counts (decompose)

@@ -101,6 +101,9 @@ struct FluidSettings {
   std::string ppe_solver = "isph-ssor";
   SolverControl ppe;
   int sort_every = 10;          // reorder particles by cell every this many steps
+  // Moving walls: the added mass M_a of each block (FluidSolver::estimate_added_mass, three more
+  // PPE solves) every this many steps, the last estimate kept in between.
+  int added_mass_every = 1;
   TimeStepCheck dt_check = TimeStepCheck::warn;
   double cfl = 0.25;            // dt <= cfl * h / max speed
   // Porous model, Eq. (6)-(8): empirical coefficients of the linear and non-linear resistance.
