@@ -48,14 +48,6 @@ TEST(LevelDamping, RateRisesFromTheSceneToTheBoxFace) {
   EXPECT_EQ(tank(0.0).level_damping(isph::Vec3(0.0, 0.1, 0.0)), 0.0); // no sponge
 }
 
-double kinetic_energy(const isph::FluidSolver &fluid) {
-  const auto &p = fluid.particles();
-  double e = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i)
-    if (p.kind[i] == isph::Kind::fluid) e += 0.5 * p.mass[i] * isph::norm2(p.velocity[i]);
-  return e;
-}
-
 TEST(LevelDamping, StillWaterStaysStill) {
   // A strong sponge (c dt up to 2 at the faces): beta_i enters the predictor, the PPE and the
   // corrector alike, so hydrostatic water gets no velocity from it.
