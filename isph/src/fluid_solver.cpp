@@ -163,6 +163,8 @@ FluidSolver::FluidSolver(FluidSettings settings)
                                   axis_name(a) + " is not one");
   if (dims == 2 && (s.wall[4] || s.wall[5]))
     throw std::invalid_argument("isph: a 2-d fluid lies in the x-y plane; it has no z walls");
+  if (s.added_mass_every < 1)
+    throw std::invalid_argument("isph: added_mass_every must be >= 1 (fluid steps between the added-mass estimates)");
   for (const auto &zone : s.levels) {
     if (up_axis() < 0)
       throw std::invalid_argument("isph: level control needs gravity along one axis of the box");

@@ -37,6 +37,7 @@ def run_fix(isphdem, tmp_path, fix_args, np=1):
     (GOOD + " ppe_solver magic", "keyword 'ppe_solver' expects one of isph-cg isph-ssor eigen-cg"),
     (GOOD + " closest_approach 1.2", "keyword 'closest_approach' expects 0 <= d/r0 < 1"),
     (GOOD + " unsaturated 1.2", "keyword 'unsaturated' expects 0 <= ratio < 1"),
+    (GOOD + " added_mass_every 0", "keyword 'added_mass_every' expects N >= 1"),
     (GOOD + " level_damping 0.1", "keyword 'level_damping' must follow a 'level' keyword"),
     (GOOD + " level 0 0.02 0.05 level_damping 0", "keyword 'level_damping' expects a time > 0"),
     (GOOD + " porous_surface linked", "keyword 'porous_surface' expects local or connected, got 'linked'"),
