@@ -16,11 +16,12 @@ import stages  # noqa: E402
 CASE = ROOT / "cases" / "breakwater" / "in.breakwater"
 
 
-def head_errors(out_dir):
+def head_errors(out_dir, **compare_options):
     """(|H - H_ref| / dh at the spheres the reference reaches, the share it reaches, spheres,
-    geometry with the levels held) of a stage 1 run's output folder."""
+    geometry with the levels held) of a stage 1 run's output folder; compare_options go to
+    plot.compare (resistance, mean_from)."""
     geometry = json.loads((ROOT / "cases" / "breakwater" / "geometry.json").read_text())
-    spheres, head, ref, geo = breakwater.compare(out_dir, geometry)
+    spheres, head, ref, geo = breakwater.compare(out_dir, geometry, **compare_options)
     dh = geo["h_sea"] - geo["h_harbour"]
     ok = np.isfinite(ref)
     return np.abs(head - ref)[ok] / dh, ok.mean(), spheres, geo
@@ -54,18 +55,13 @@ def test_stage1_at_waters_viscosity_matches_forchheimer(isphdem, tmp_path):
     # and out of the harbour crest stays unsteady (the piezometers swing by ~1 cm, 7 % of dh):
     # the steady reference is compared with the mean head over 0.6-1.2 s (31 outputs).
     run_script(isphdem, CASE, tmp_path, variables=WATER, timeout=2400)
-    geometry = json.loads((ROOT / "cases" / "breakwater" / "geometry.json").read_text())
-    spheres, head, ref, geo = breakwater.compare(
-        tmp_path / "out", geometry, mean_from=0.6,
-        resistance=dict(alpha=150.0, beta=0.5, nu=0.01, d=0.5, g=981.0))
-    dh = geo["h_sea"] - geo["h_harbour"]
-    ok = np.isfinite(ref)
-    err = np.abs(head - ref)[ok] / dh
+    err, reached, _, geo = head_errors(tmp_path / "out", mean_from=0.6,
+                                       resistance=dict(alpha=150.0, beta=0.5, nu=0.01, d=0.5, g=981.0))
     share = (err < 0.05).mean()
     print(f"breakwater stage 1 at nu = 0.01: levels {geo['h_sea']:.3f} / {geo['h_harbour']:.3f} cm, "
           f"{len(err)} spheres, |H - H_ref|/dh median {np.median(err):.4f}, 90th percentile "
           f"{np.percentile(err, 90):.4f}; within 5 % of dh: {share:.1%}")
-    assert ok.mean() > 0.8  # the reference reaches the spheres (nan only at the rim of the mound)
+    assert reached > 0.8  # the reference reaches the spheres (nan only at the rim of the mound)
     assert share >= 0.9  # the issue's criterion: within 5 % of dh at 90 % of the spheres
     log = (tmp_path / "log.run").read_text(errors="replace")
     assert "damped (sponge time 0.1 at the box's side)" in log
