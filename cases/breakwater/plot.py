@@ -186,6 +186,10 @@ def plot_movable(out, log, geometry, dt_dem, plt):
     if len(front):
         axes[-1].plot(front[:, 0], front[:, 2], "o-", label="seaward-most piped sphere")
         axes[-1].plot(front[:, 0], front[:, 3], "s-", label="5 % quantile of piped x")
+        connected = [(r["t_s"], r["x_connected_cm"]) for r in summary["front"] if "x_connected_cm" in r]
+        if connected:
+            t_c, x_c = zip(*connected)
+            axes[-1].plot(t_c, x_c, "^-", label="front: the band from the first piping")
         axes[-1].axhline(geometry["xc0"], color="k", ls=":", label="caisson faces")
         axes[-1].axhline(geometry["xc1"], color="k", ls=":")
         axes[-1].set(xlabel="t (s)", ylabel="x (cm)", title="piping front (the sea is at small x)")

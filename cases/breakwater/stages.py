@@ -80,6 +80,19 @@ def piping_front(out_dir, dt_dem, levels=(0.05, 0.5)):
     return np.array(rows)
 
 
+def connected_front(x, z, start_x, top_z, gap):
+    """The seaward end of the piped band that starts at the first piping: from start_x seaward
+    (to smaller x) over the piped spheres above top_z, each within `gap` of the last one reached.
+    Groups that pipe apart from it (under the caisson's sea edge at water's viscosity, on the sea
+    slope at r0 = 0.5 cm) are not its advance."""
+    front = start_x
+    for xi in np.sort(x[(z > top_z) & (x < start_x)])[::-1]:
+        if front - xi > gap:
+            break
+        front = xi
+    return float(front)
+
+
 def release_time(log_path):
     """The time the deck printed as the release ("breakwater: released at t = T s")."""
     for line in open(log_path, errors="replace"):
@@ -148,4 +161,19 @@ def summarise(log_path, out_dir, geometry, dt_dem):
         front = piping_front(out_dir, dt_dem)
         summary["front"] = [{"t_s": float(r[0]), "piped": int(r[1]), "x_min_cm": float(r[2]),
                              "x_q05_cm": float(r[3])} for r in front if r[1] > 0]
+        if first.any():
+            # the band the first piping starts, in the top 2 cm of the mound (where the first
+            # piping is asserted), two grain diameters (2 x 0.5 cm, Table 1) its largest gap
+            start = summary["first_piping"]["x_cm"]
+            by_time = {round(r["t_s"], 9): r for r in summary["front"]}
+            for path in dumps(out_dir):
+                if "f_pipe[11]" not in dump_columns(path):
+                    continue
+                spheres, step = read_dump(path)
+                row = by_time.get(round(step * dt_dem, 9))
+                if row is None:
+                    continue
+                piped = spheres["f_pipe[11]"] > 0.5
+                row["x_connected_cm"] = connected_front(spheres["x"][piped], spheres["z"][piped],
+                                                        start, geometry["Hm"] - 2.0, 1.0)
     return summary

@@ -12,6 +12,8 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "fix.h"
+#include "modify.h"
 #include "region.h"
 #include "update.h"
 #include "write_restart.h"
@@ -29,6 +31,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <vector>
 
 using namespace LAMMPS_NS;
 
@@ -114,9 +117,9 @@ const std::vector<FixIsphFluid::KeywordDoc> &FixIsphFluid::keyword_table() {
       {"probe_output", "every N file PATH", "none", "CSV of the sensor columns every N fluid steps"},
       {"progress", "N", "0", "print simulated time, fluid steps per second and the time left every N fluid steps (0: never)"},
       {"checkpoint", "every N file PATH", "none",
-       "every N fluid steps write the fluid state and LIGGGHTS's restart into the folder PATH.<step>, then point the link PATH at it"},
+       "every N fluid steps write the fluid state and LIGGGHTS's restart into the folder PATH.<step>, then point the link PATH at it (N = 0: none)"},
       {"restart", "PATH", "none",
-       "start from the fluid state of checkpoint PATH (after read_restart PATH/liggghts.restart)"},
+       "start from the fluid state of checkpoint PATH (after read_restart PATH/liggghts.restart); none: a fresh start"},
       {"output_every", "N", "0", "write HDF5/XDMF every N fluid steps (0: never)"},
       {"output_path", "dir", "isph_output", "folder of the fluid output"},
   };
@@ -237,12 +240,13 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
     return list;
   };
 
-  // "keyword every N file PATH"
-  auto every_file = [&](int &k, const std::string &keyword, int &every, std::string &path) {
+  // "keyword every N file PATH", N >= least
+  auto every_file = [&](int &k, const std::string &keyword, int &every, std::string &path, int least) {
     if (k + 3 >= narg || std::strcmp(arg[k], "every") != 0 || std::strcmp(arg[k + 2], "file") != 0)
       fail("keyword '" + keyword + "' expects: " + keyword + " every N file PATH");
     every = integer(k + 1, keyword.c_str());
-    if (every < 1) fail("keyword '" + keyword + "' expects every N with N >= 1");
+    if (every < least)
+      fail("keyword '" + keyword + "' expects every N with N >= " + std::to_string(least));
     path = arg[k + 3];
     k += 4;
   };
@@ -415,9 +419,14 @@ void FixIsphFluid::parse(int narg, char **arg, isph::FluidSettings &s) {
       sensors_.push_back({key == "wave_gauge" ? Sensor::Type::wave_gauge : Sensor::Type::outflow,
                           isph::Vec3(x, 0.0, 0.0)});
     }
-    else if (key == "probe_output") every_file(k, "probe_output", probe_every_, probe_file_);
-    else if (key == "checkpoint") every_file(k, "checkpoint", checkpoint_every_, checkpoint_path_);
-    else if (key == "restart") restart_path_ = word(k++, "restart");
+    else if (key == "probe_output") every_file(k, "probe_output", probe_every_, probe_file_, 1);
+    // every 0 and restart none are the defaults, so that a script can always write the keywords
+    // with its own variables (the breakwater deck's checkpoint_every and restart).
+    else if (key == "checkpoint") every_file(k, "checkpoint", checkpoint_every_, checkpoint_path_, 0);
+    else if (key == "restart") {
+      restart_path_ = word(k++, "restart");
+      if (restart_path_ == "none") restart_path_.clear();
+    }
     else if (key == "progress") {
       progress_every_ = integer(k++, "progress");
       if (progress_every_ < 0) fail("keyword 'progress' expects N >= 0");
@@ -700,9 +709,31 @@ void FixIsphFluid::write_checkpoint() {
   }
   agree(failure);
   {
+    // Between re-neighbourings an atom may stand outside a periodic box by up to the skin, and
+    // read_restart, which hands atoms to ranks by their coordinates, then stops ("Did not assign
+    // all atoms correctly"). The file gets the atoms mapped into the box, image flags counted,
+    // as the write_restart command's own re-neighbouring would do; the positions are put back
+    // after it, so that this step's neighbour lists stay valid.
+    // The contact history goes into the restart from fix contacthistory's per-atom arrays,
+    // which LIGGGHTS fills from the pair's neighbour lists only before re-neighbouring (the
+    // write_restart command's setup_pre_exchange does it first): filled now, the file holds
+    // this step's tangential and rolling springs, not those of the last re-neighbouring.
+    for (int f = 0; f < modify->nfix; ++f)
+      if (std::strcmp(modify->fix[f]->style, "contacthistory") == 0) modify->fix[f]->pre_exchange();
+    const int nlocal = atom->nlocal;
+    std::vector<double> position(3 * static_cast<std::size_t>(nlocal));
+    std::vector<tagint> image(atom->image, atom->image + nlocal);
+    for (int i = 0; i < nlocal; ++i) {
+      for (int a = 0; a < 3; ++a) position[3 * i + a] = atom->x[i][a];
+      domain->remap(atom->x[i], atom->image[i]);
+    }
     std::string name = (folder / "liggghts.restart").string();
     LAMMPS_NS::WriteRestart writer(lmp); // the class behind write_restart, without its init()
     writer.write(name.data());
+    for (int i = 0; i < nlocal; ++i) {
+      for (int a = 0; a < 3; ++a) atom->x[i][a] = position[3 * i + a];
+      atom->image[i] = image[i];
+    }
   }
   // Decomposed: every rank writes its owned particles into the one file (collective).
   // Replicated: rank 0 writes.
@@ -774,6 +805,11 @@ void FixIsphFluid::read_checkpoint() {
     }
   }
   if (!failure.empty()) error->all(FLERR, failure.c_str());
+  // LIGGGHTS 3.8's restart file does not hold the simulated time (its `time` would count from
+  // the restart step at whatever timestep is set): the fluid's time of the checkpoint's step is
+  // the coupled run's, so LIGGGHTS' clock continues from it.
+  update->atime = solver_->time();
+  update->atimestep = update->ntimestep;
   last_checkpoint_ = restart_path_ + " (read at DEM step " + std::to_string(update->ntimestep) + ")";
 }
 

@@ -9,6 +9,7 @@
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
+#include "fix_rigid.h"
 #include "group.h"
 #include "memory.h"
 #include "modify.h"
@@ -24,6 +25,19 @@
 using namespace LAMMPS_NS;
 
 namespace isphdem {
+
+namespace {
+// FixRigid keeps its bodies' state protected; a pointer to member named through a derived
+// class reads and writes it without changing LIGGGHTS (the class is never instantiated).
+struct RigidBodies : LAMMPS_NS::FixRigid {
+  static int FixRigid::*count() { return &RigidBodies::nbody; }
+  static double **FixRigid::*angular_momentum() { return &RigidBodies::angmom; }
+  static double **FixRigid::*principal_inertia() { return &RigidBodies::inertia; }
+  static double **FixRigid::*axis(int a) {
+    return a == 0 ? &RigidBodies::ex_space : a == 1 ? &RigidBodies::ey_space : &RigidBodies::ez_space;
+  }
+};
+} // namespace
 
 FixIsphWall::FixIsphWall(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg) {
   for (int k = 3; k < narg; ++k) {
@@ -103,9 +117,53 @@ void FixIsphWall::init() {
 }
 
 void FixIsphWall::setup(int) {
+  if (restore_spin_) restore_body_spin();
+  restore_spin_ = false;
   if (replay_) apply_forces(previous_force_, previous_ratio_);
   else apply_forces();
   replay_ = false;
+}
+
+// A fix rigid defined after read_restart rebuilds its bodies in init() from the atoms: the
+// angular momentum L = sum m_i r_i x v_i + sum I_i omega_i of the atoms, which is the body's
+// only when the body's inertia is the atoms' own. With an `infile` inertia (a caisson of
+// surface spheres carrying the full block's, liggghts_inputs/caisson.in) the restarted body
+// would spin at I_body^-1 I_atoms omega, 1.26-1.31 times too fast for the caisson. The spheres
+// of a body turn with it (fix rigid's set_v gives each the body's omega, and the restart file
+// holds them), so omega is read from one of this fix's atoms and L = I Omega of Eq. (49) set
+// with the body's inertia I = sum_k I_k e_k e_k^T (principal moments and axes); fix rigid's
+// setup, after this one, turns L back into omega. Only fix rigid (style "rigid") is handled.
+void FixIsphWall::restore_body_spin() {
+  for (int f = modify->find_fix(id) + 1; f < modify->nfix; ++f) {
+    if (std::strcmp(modify->fix[f]->style, "rigid") != 0) continue;
+    auto *rigid = static_cast<FixRigid *>(modify->fix[f]);
+    int dim = 0;
+    const int *body = static_cast<const int *>(rigid->extract("body", dim));
+    if (body == nullptr || !atom->omega_flag) return;
+    int found = -1;
+    for (int i = 0; i < atom->nlocal && found < 0; ++i)
+      if ((atom->mask[i] & groupbit) && body[i] >= 0) found = i;
+    int owner = found >= 0 ? comm->me : comm->nprocs, first = comm->nprocs;
+    MPI_Allreduce(&owner, &first, 1, MPI_INT, MPI_MIN, world);
+    if (first == comm->nprocs) continue; // this fix rigid does not carry the block
+    double shared[4] = {0.0, 0.0, 0.0, 0.0}; // the body's index and omega
+    if (comm->me == first) {
+      shared[0] = body[found];
+      for (int a = 0; a < 3; ++a) shared[1 + a] = atom->omega[found][a];
+    }
+    MPI_Bcast(shared, 4, MPI_DOUBLE, first, world);
+    const int ibody = static_cast<int>(shared[0]);
+    if (ibody < 0 || ibody >= rigid->*RigidBodies::count()) return;
+    const double *moments = (rigid->*RigidBodies::principal_inertia())[ibody];
+    double *momentum = (rigid->*RigidBodies::angular_momentum())[ibody];
+    for (int a = 0; a < 3; ++a) momentum[a] = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double *e = (rigid->*RigidBodies::axis(k))[ibody];
+      const double along = e[0] * shared[1] + e[1] * shared[2] + e[2] * shared[3];
+      for (int a = 0; a < 3; ++a) momentum[a] += moments[k] * along * e[a];
+    }
+    return;
+  }
 }
 
 void FixIsphWall::before_fluid_step(isph::FluidSolver &solver) {
@@ -281,6 +339,7 @@ void FixIsphWall::restart(char *buf) {
   const double *list = restart_values(buf);
   const std::size_t n = static_cast<std::size_t>(list[0]);
   restored_.assign(list, list + restart_header + n * restart_per_atom);
+  restore_spin_ = true;
 }
 
 double FixIsphWall::memory_usage() { return static_cast<double>(nmax_) * 3 * sizeof(double); }

@@ -53,7 +53,9 @@ public:
   double memory_usage() override;
   // Restart (global, the block is replicated on every rank): the pressure forces and the
   // artificial added mass of the last fluid step, and those applied at the checkpoint's step
-  // (replayed by the restarted run's setup, as fix isph/porous does).
+  // (replayed by the restarted run's setup, as fix isph/porous does). The setup after a restart
+  // also gives the fix rigid body that carries the block its angular momentum back (see
+  // restore_body_spin).
   void write_restart(FILE *fp) override;
   void restart(char *buf) override;
 
@@ -65,6 +67,7 @@ private:
   void refresh_atom_array();
   void apply_forces();
   void apply_forces(const std::vector<isph::Vec3> &forces, double mass_ratio);
+  void restore_body_spin();
 
   std::string fluid_id_;
   FixIsphFluid *fluid_ = nullptr;
@@ -88,6 +91,7 @@ private:
   std::vector<double> restored_;           // the restart buffer, until the block is attached
   bool order_checked_ = false;             // the warning on the fix order is given once
   bool replay_ = false;                    // the setup applies previous_force_ (restart)
+  bool restore_spin_ = false;              // the first setup mends the body's spin (restart)
   static constexpr std::size_t restart_header = 10, restart_per_atom = 7;
   int nmax_ = 0;
 };

@@ -172,6 +172,8 @@ FluidSolver::FluidSolver(FluidSettings settings)
       throw std::invalid_argument("isph: a level zone spans a horizontal axis of the fluid");
     if (!(zone.lo < zone.hi) || zone.lo < s.box.lo[zone.axis] || zone.hi > s.box.hi[zone.axis])
       throw std::invalid_argument("isph: a level zone must lie inside the box, lo < hi");
+    if (!(zone.damping_time >= 0.0))
+      throw std::invalid_argument("isph: a level zone's damping_time must be >= 0 (0: no sponge)");
   }
   pressure_solver_ = make_pressure_solver(s.ppe_solver);
   lattice_sum_ = lattice_kernel_sum(kernel_, s.spacing);

@@ -42,3 +42,17 @@ def test_command_on_the_breakwater(tmp_path):
     final = float(out.split("the front stops at x = ")[1].split()[0])
     assert final < 52.5
     assert (tmp_path / "f.png").stat().st_size > 0
+
+
+def test_connected_front_stops_at_a_gap_and_skips_low_and_detached_spheres():
+    # The runs' front (stages.connected_front): from the first piping at x = 62 seaward over the
+    # piped spheres above z = 8, each within 1 cm of the last; 58.9 -> 55.0 is a gap, the group
+    # at 53-55 and the sea slope's sphere at 33 are detached, the one at 58.1 lies below z = 8.
+    sys.path.insert(0, str(ROOT / "cases" / "breakwater"))
+    import stages
+    x = np.array([64.0, 61.5, 60.6, 59.7, 58.9, 58.1, 55.0, 54.2, 53.4, 33.0])
+    z = np.array([9.5, 9.4, 9.2, 9.0, 8.8, 7.0, 9.3, 9.1, 9.0, 6.0])
+    assert stages.connected_front(x, z, 62.0, 8.0, 1.0) == 58.9
+    assert stages.connected_front(x, z, 62.0, 6.5, 1.0) == 58.1  # the low one counts, then a gap
+    assert stages.connected_front(x, z, 62.0, 8.0, 4.0) == 53.4  # a wider gap joins the group
+    assert stages.connected_front(x[:1], z[:1], 62.0, 8.0, 1.0) == 62.0  # nothing seaward

@@ -102,6 +102,42 @@ def test_movable_stages_start(isphdem, tmp_path):
     assert stages.release_time(tmp_path / "log.run") == pytest.approx(0.008, abs=1e-9)
 
 
+def test_stage3_restart_continues_the_run(isphdem, tmp_path):
+    # The deck's long-run path (README.md of the case, "Long runs"): a run to fluid step 12 with a
+    # checkpoint every 5 (the last at step 10, two steps after the release), continued with
+    # -var restart 1 to step 16, against one run to step 16.
+    short = dict(MOVABLE, t_hold=0.004, t_consolidate=0.004, out="out", dump_every=2)
+    full, again = tmp_path / "full", tmp_path / "again"
+    full.mkdir()
+    again.mkdir()
+    run_script(isphdem, CASE, full, variables=dict(short, t_run=0.008), timeout=900)
+    run_script(isphdem, CASE, again, variables=dict(short, t_run=0.004, checkpoint_every=5),
+               timeout=900)
+    run_script(isphdem, CASE, again, variables=dict(short, t_run=0.008, restart=1), timeout=900)
+    log = (again / "log.run").read_text(errors="replace")
+    assert "breakwater: restarted from out/ck at DEM step 400" in log
+    assert stages.release_time(again / "log.run") == pytest.approx(0.008, abs=1e-9)
+    a = stages.thermo.read_thermo(full / "log.run", block=-1)
+    b = stages.thermo.read_thermo(again / "log.run", block=-1)
+    assert b["Step"][0] == 400 and b["Step"][-1] == a["Step"][-1] == 640
+    # LIGGGHTS' clock continues from the checkpoint's time (its restart file does not hold it).
+    assert b["Time"][0] == pytest.approx(0.010, abs=1e-12) and b["Time"][-1] == a["Time"][-1]
+    print("restart at step 400, at step 640: rotation %.10f / %.10f deg, slide %.10f / %.10f cm, "
+          "settlement %.10f / %.10f cm, spheres piped %d / %d" % (
+              a["rotation"][-1], b["rotation"][-1], a["slide"][-1], b["slide"][-1],
+              a["settle"][-1], b["settle"][-1], a["pipe[7]"][-1], b["pipe[7]"][-1]))
+    # Not bit-identical (the added-mass solves' warm start, re-neighboured contact sums, README
+    # "Long runs"); measured after 6 fluid steps: 1.4e-7 deg, 1.6e-8 cm (slide), 6.7e-8 cm
+    # (settlement), 1 of 793 piped spheres more (a sphere at the threshold of Eq. (61)). The
+    # bounds lie between that and the faults they catch: the contact history of the last
+    # re-neighbouring in the checkpoint (before the mend in write_checkpoint) gave 1.2e-4 deg,
+    # 1.3e-5 cm and 80 spheres more here; the spin rebuilt from the shell spheres (before
+    # fix isph/wall's restore_body_spin) 0.039 deg and 141 spheres in 20 steps at 0.12 s.
+    assert abs(b["rotation"][-1] - a["rotation"][-1]) < 1e-5
+    assert abs(b["slide"][-1] - a["slide"][-1]) < 1e-6 and abs(b["settle"][-1] - a["settle"][-1]) < 1e-6
+    assert abs(b["pipe[7]"][-1] - a["pipe[7]"][-1]) <= 2
+
+
 @pytest.fixture(scope="module")
 def stage3(isphdem_module, tmp_path_factory):
     """Stage 3 at the default settings of cases/breakwater/run.sh (dt 1e-3 s, 40 DEM steps of
@@ -125,9 +161,12 @@ def test_stage3_piping_starts_harbour_side_and_spreads_seaward(stage3):
     # Piping begins beneath the caisson on the harbour side: the first piping sphere lies between
     # the caisson's centre line and the crest's harbour edge, in the top 2 cm of the mound.
     assert xmid < first["x_cm"] < geometry["x2"] and first["z_cm"] > geometry["Hm"] - 2.0
-    # ... and spreads backward, toward the sea: by the end the seaward-most piped sphere lies
-    # on the sea side of the caisson's centre line, 10 cm (20 grains) seaward of the start.
-    assert summary["front"][-1]["x_min_cm"] < min(xmid, first["x_cm"] - 10.0)
+    # ... and spreads backward, toward the sea: by the end the band that the first piping
+    # starts (stages.connected_front: piped spheres in the top 2 cm, gaps of at most two grains)
+    # reaches the sea side of the caisson's centre line, 10 cm (20 grains) seaward of the start.
+    # Not the seaward-most piped sphere: groups that pipe apart from the band (under the
+    # caisson's sea edge at water's viscosity, on the sea slope at r0 = 0.5 cm) would pass it.
+    assert summary["front"][-1]["x_connected_cm"] < min(xmid, first["x_cm"] - 10.0)
     # The caisson rotates clockwise (harbour face down) and settles.
     assert summary["rotation_deg"] > 0.0 and summary["settlement_cm"] > 0.0
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
 
 namespace {
 
@@ -46,6 +47,13 @@ TEST(LevelDamping, RateRisesFromTheSceneToTheBoxFace) {
   EXPECT_EQ(c(0.1), 0.0);                        // outside the zones
   EXPECT_NEAR(c(0.1875), 0.5625 / tau, 1e-12);   // the right zone: s = 3/4 from x = 0.15
   EXPECT_EQ(tank(0.0).level_damping(isph::Vec3(0.0, 0.1, 0.0)), 0.0); // no sponge
+}
+
+TEST(LevelDamping, ANegativeTimeIsRefused) {
+  // A library user's negative time would act as no sponge; the solver refuses it, as the
+  // script's keyword does.
+  EXPECT_THROW(tank(-0.1), std::invalid_argument);
+  EXPECT_NO_THROW(tank(0.0));
 }
 
 TEST(LevelDamping, StillWaterStaysStill) {
