@@ -709,17 +709,17 @@ void FixIsphFluid::write_checkpoint() {
   }
   agree(failure);
   {
-    // Between re-neighbourings an atom may stand outside a periodic box by up to the skin, and
-    // read_restart, which hands atoms to ranks by their coordinates, then stops ("Did not assign
-    // all atoms correctly"). The file gets the atoms mapped into the box, image flags counted,
-    // as the write_restart command's own re-neighbouring would do; the positions are put back
-    // after it, so that this step's neighbour lists stay valid.
     // The contact history goes into the restart from fix contacthistory's per-atom arrays,
     // which LIGGGHTS fills from the pair's neighbour lists only before re-neighbouring (the
     // write_restart command's setup_pre_exchange does it first): filled now, the file holds
     // this step's tangential and rolling springs, not those of the last re-neighbouring.
     for (int f = 0; f < modify->nfix; ++f)
       if (std::strcmp(modify->fix[f]->style, "contacthistory") == 0) modify->fix[f]->pre_exchange();
+    // Between re-neighbourings an atom may stand outside a periodic box by up to the skin, and
+    // read_restart, which hands atoms to ranks by their coordinates, then stops ("Did not assign
+    // all atoms correctly"). The file gets the atoms mapped into the box, image flags counted,
+    // as the write_restart command's own re-neighbouring would do; the positions are put back
+    // after it, so that this step's neighbour lists stay valid.
     const int nlocal = atom->nlocal;
     std::vector<double> position(3 * static_cast<std::size_t>(nlocal));
     std::vector<tagint> image(atom->image, atom->image + nlocal);
