@@ -182,14 +182,14 @@ def plot_movable(out, log, geometry, dt_dem, plt):
                title=f"t = {step * dt_dem:.2f} s: {piped.sum()} spheres piped (blue: stable)")
         ax.axvspan(geometry["xc0"], geometry["xc1"], ymin=geometry["Hm"] / (geometry["Hm"] + 2), color="0.7")
     fig.colorbar(sc, ax=list(axes[:-1]), label="density of piped spheres (g/cm3)")
-    front = stages.piping_front(out, dt_dem)
-    if len(front):
-        axes[-1].plot(front[:, 0], front[:, 2], "o-", label="seaward-most piped sphere")
-        axes[-1].plot(front[:, 0], front[:, 3], "s-", label="5 % quantile of piped x")
-        connected = [(r["t_s"], r["x_connected_cm"]) for r in summary["front"] if "x_connected_cm" in r]
-        if connected:
-            t_c, x_c = zip(*connected)
-            axes[-1].plot(t_c, x_c, "^-", label="front: the band from the first piping")
+    front = summary["front"]  # the dumps were read once, by stages.summarise
+    if front:
+        t_f = [r["t_s"] for r in front]
+        axes[-1].plot(t_f, [r["x_min_cm"] for r in front], "o-", label="seaward-most piped sphere")
+        axes[-1].plot(t_f, [r["x_q05_cm"] for r in front], "s-", label="5 % quantile of piped x")
+        if "x_connected_cm" in front[0]:
+            axes[-1].plot(t_f, [r["x_connected_cm"] for r in front], "^-",
+                          label="front: the band from the first piping")
         axes[-1].axhline(geometry["xc0"], color="k", ls=":", label="caisson faces")
         axes[-1].axhline(geometry["xc1"], color="k", ls=":")
         axes[-1].set(xlabel="t (s)", ylabel="x (cm)", title="piping front (the sea is at small x)")

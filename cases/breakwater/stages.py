@@ -64,10 +64,11 @@ def dumps(out_dir):
     return sorted(pathlib.Path(out_dir).glob("spheres.*.dump"), key=lambda p: int(p.name.split(".")[1]))
 
 
-def piping_front(out_dir, dt_dem, levels=(0.05, 0.5)):
+def piping_front(out_dir, dt_dem, levels=(0.05, 0.5), band=None):
     """The piping front over time from the sphere dumps that carry the has-piped flag
     (f_pipe[11]): for each dump (time, spheres piped, x of the seaward-most piped sphere, and
-    the x where the piped spheres' x-quantiles `levels` lie; nan before any sphere has piped)."""
+    the x where the piped spheres' x-quantiles `levels` lie; nan before any sphere has piped),
+    and with band = (start_x, top_z, gap) last the connected_front of that band."""
     rows = []
     for path in dumps(out_dir):
         if "f_pipe[11]" not in dump_columns(path):
@@ -76,7 +77,10 @@ def piping_front(out_dir, dt_dem, levels=(0.05, 0.5)):
         piped = spheres["f_pipe[11]"] > 0.5
         x = spheres["x"][piped]
         quantiles = [float(np.quantile(x, q)) if x.size else np.nan for q in levels]
-        rows.append([step * dt_dem, int(piped.sum()), float(x.min()) if x.size else np.nan] + quantiles)
+        row = [step * dt_dem, int(piped.sum()), float(x.min()) if x.size else np.nan] + quantiles
+        if band is not None:
+            row.append(connected_front(x, spheres["z"][piped], *band))
+        rows.append(row)
     return np.array(rows)
 
 
@@ -158,22 +162,14 @@ def summarise(log_path, out_dir, geometry, dt_dem):
             k = int(np.argmax(first))
             summary["first_piping"] = {"t_s": float(t["pipe[3]"][k]), "x_cm": float(t["pipe[4]"][k]),
                                        "z_cm": float(t["pipe[6]"][k])}
-        front = piping_front(out_dir, dt_dem)
-        summary["front"] = [{"t_s": float(r[0]), "piped": int(r[1]), "x_min_cm": float(r[2]),
-                             "x_q05_cm": float(r[3])} for r in front if r[1] > 0]
-        if first.any():
-            # the band the first piping starts, in the top 2 cm of the mound (where the first
-            # piping is asserted), two grain diameters (2 x 0.5 cm, Table 1) its largest gap
-            start = summary["first_piping"]["x_cm"]
-            by_time = {round(r["t_s"], 9): r for r in summary["front"]}
-            for path in dumps(out_dir):
-                if "f_pipe[11]" not in dump_columns(path):
-                    continue
-                spheres, step = read_dump(path)
-                row = by_time.get(round(step * dt_dem, 9))
-                if row is None:
-                    continue
-                piped = spheres["f_pipe[11]"] > 0.5
-                row["x_connected_cm"] = connected_front(spheres["x"][piped], spheres["z"][piped],
-                                                        start, geometry["Hm"] - 2.0, 1.0)
+        # the band the first piping starts, in the top 2 cm of the mound (where the first piping
+        # is asserted), two grain diameters (2 x 0.5 cm, Table 1) its largest gap
+        band = (summary["first_piping"]["x_cm"], geometry["Hm"] - 2.0, 1.0) if first.any() else None
+        front = piping_front(out_dir, dt_dem, band=band)
+        summary["front"] = []
+        for r in front[front[:, 1] > 0] if len(front) else []:
+            row = {"t_s": float(r[0]), "piped": int(r[1]), "x_min_cm": float(r[2]), "x_q05_cm": float(r[3])}
+            if band is not None:
+                row["x_connected_cm"] = float(r[-1])
+            summary["front"].append(row)
     return summary
