@@ -672,6 +672,42 @@ std::string FixIsphFluid::last_checkpoint_note() const {
   return "; last checkpoint: " + last_checkpoint_;
 }
 
+namespace {
+// LIGGGHTS 3.8's fix rigid writes, beside a restart file, PATH.rigid (the bodies' mass, centre
+// and inertia, what its `infile` keyword reads back), and numbers the bodies of `single` and
+// `group` 0-based there while its reader takes them 1-based ("Invalid rigid body ID in fix
+// rigid file"). Such a file is recognised by a body ID 0, which `molecule` bodies never have
+// (their IDs are molecule IDs >= 1), and its IDs are raised by one. No file: nothing to do.
+// Returns "" or what failed.
+std::string mend_rigid_body_ids(const std::string &path) {
+  std::ifstream in(path);
+  if (!in) return "";
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  in.close();
+  // The header: comment and blank lines, then the number of bodies; then one line per body.
+  std::size_t first = 0;
+  while (first < lines.size() && (lines[first].empty() || lines[first][0] == '#')) ++first;
+  if (first + 1 >= lines.size()) return "";
+  try {
+    std::size_t end = 0;
+    if (std::stol(lines[first + 1], &end) != 0) return ""; // molecule bodies, or mended
+    for (std::size_t k = first + 1; k < lines.size(); ++k) {
+      if (lines[k].empty()) continue;
+      const long id = std::stol(lines[k], &end);
+      lines[k] = std::to_string(id + 1) + lines[k].substr(end);
+    }
+  } catch (const std::exception &) {
+    return "unreadable body line in '" + path + "'";
+  }
+  std::ofstream out(path, std::ios::trunc);
+  for (const auto &line : lines) out << line << '\n';
+  out.close();
+  if (!out) return "cannot rewrite '" + path + "'";
+  return "";
+}
+} // namespace
+
 // Checkpoint: the folder PATH.<DEM step> gets liggghts.restart (LIGGGHTS's write_restart of this
 // step, with the per-atom and global state of the coupling fixes) and fluid.h5 (the fluid's
 // SolverState); then the link PATH is pointed at it by rename(2) of a new link over the old one,
@@ -734,7 +770,9 @@ void FixIsphFluid::write_checkpoint() {
       for (int a = 0; a < 3; ++a) atom->x[i][a] = position[3 * i + a];
       atom->image[i] = image[i];
     }
+    if (comm->me == 0) failure = mend_rigid_body_ids(name + ".rigid");
   }
+  agree(failure);
   // Decomposed: every rank writes its owned particles into the one file (collective).
   // Replicated: rank 0 writes.
   if (solver_->decomposed() || comm->me == 0) {

@@ -153,6 +153,9 @@ Scene scene_of(const FluidSettings &s) {
   sc.integer.push_back(s.layers());
   return sc;
 }
+std::string response_name(std::size_t block) {
+  return "moving_walls_response_" + std::to_string(block);
+}
 const char *const kRealNames[] = {"spacing", "smoothing", "box xlo", "box ylo", "box zlo",
                                   "box xhi", "box yhi", "box zhi"};
 const char *const kIntegerNames[] = {"dimension", "periodic x", "periodic y", "periodic z",
@@ -236,6 +239,10 @@ void write_checkpoint(const std::string &path, const FluidSolver &solver, long l
     write(file.get(), "moving_walls_count", count, false);
     write(file.get(), "moving_walls_force", force, false);
     write(file.get(), "moving_walls_added_mass", added_mass, false);
+    // The added-mass solves' warm start, per particle, one field per block.
+    for (std::size_t b = 0; b < st.moving_walls.size(); ++b)
+      if (present(st.moving_walls[b].response))
+        write(file.get(), response_name(b).c_str(), st.moving_walls[b].response, true);
   }
   check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "cannot flush '" + path + "'");
 }
@@ -310,6 +317,7 @@ Checkpoint read_checkpoint(const std::string &path, const FluidSettings &setting
       block.first_id = first[b];
       block.force.assign(force.begin() + static_cast<long>(at), force.begin() + static_cast<long>(at + count[b]));
       block.added_mass = added_mass[b];
+      read_field(file.get(), response_name(b).c_str(), block.response, false, path);
       at += static_cast<std::size_t>(count[b]);
       st.moving_walls.push_back(std::move(block));
     }

@@ -2623,13 +2623,19 @@ void FluidSolver::pair_state(State &st, Solver &solver, F &&f) {
 SolverState FluidSolver::state() const {
   SolverState st;
   pair_state(st, *this, [](auto &saved, const auto &member) { saved = member; });
-  for (const WallBlock &block : wall_blocks_)
-    st.moving_walls.push_back({block.first_id, block.force, block.added_mass});
+  const std::size_t n = owned();
+  for (const WallBlock &block : wall_blocks_) {
+    std::vector<Vec3> response(block.response.empty() ? 0 : n);
+    for (std::size_t i = 0; i < response.size(); ++i) {
+      const auto last = block.response.find(particles_.id[i]);
+      if (last != block.response.end()) response[i] = last->second;
+    }
+    st.moving_walls.push_back({block.first_id, block.force, block.added_mass, std::move(response)});
+  }
   if (!decomposition_) return st;
   // This rank's part: the owned particles and their fields (the ghosts dropped), the counts of
   // all ranks, the wall reflections of all ranks (each rank counts its own).
   const Decomposition &D = *decomposition_;
-  const std::size_t n = owned();
   st.particles.resize(n);
   const auto trim = [n](auto &field) { if (field.size() > n) field.resize(n); };
   trim(st.medium_porosity);
@@ -2696,6 +2702,7 @@ void FluidSolver::restore(SolverState st) {
   sized(st.pressure_gradient.size(), "pressure_gradient");
   sized(st.piezo_head.size(), "piezo_head");
   sized(st.hydraulic_gradient.size(), "hydraulic_gradient");
+  for (const auto &walls : st.moving_walls) sized(walls.response.size(), "moving_walls_response");
   if (zone_points_ > 0 && st.medium_porosity.empty() && st.steps > 0)
     throw std::invalid_argument("isph: restart: this scene has porous zones, the checkpoint no "
                                 "field medium_porosity (it was written without them)");
@@ -2707,6 +2714,12 @@ void FluidSolver::restore(SolverState st) {
     block.first_id = walls.first_id;
     block.force = std::move(walls.force);
     block.added_mass = walls.added_mass;
+    // The warm start of the next estimate. Decomposed runs restore the whole state on every
+    // rank, so each rank then has the response of every particle, where the uninterrupted run
+    // has only that of its rows at the last estimate: particles that changed ranks since start
+    // from it here, from 0 there (the same within the solves' tolerance).
+    for (std::size_t i = 0; i < walls.response.size(); ++i)
+      if (norm2(walls.response[i]) > 0.0) block.response[particles_.id[i]] = walls.response[i];
     added_mass_estimated_ = true; // the checkpoint's estimate, as the uninterrupted run keeps it
     wall_blocks_.push_back(std::move(block));
   }

@@ -126,9 +126,9 @@ def test_stage3_restart_continues_the_run(isphdem, tmp_path):
           "settlement %.10f / %.10f cm, spheres piped %d / %d" % (
               a["rotation"][-1], b["rotation"][-1], a["slide"][-1], b["slide"][-1],
               a["settle"][-1], b["settle"][-1], a["pipe[7]"][-1], b["pipe[7]"][-1]))
-    # Not bit-identical (the added-mass solves' warm start, re-neighboured contact sums, README
-    # "Long runs"); measured after 6 fluid steps: 1.4e-7 deg, 1.6e-8 cm (slide), 6.7e-8 cm
-    # (settlement), 1 of 793 piped spheres more (a sphere at the threshold of Eq. (61)). The
+    # Not bit-identical (re-neighboured contact sums, README "Long runs"); measured after 6 fluid
+    # steps: 1.4e-7 deg, 1.6e-8 cm (slide), 6.7e-8 cm (settlement), 1 of 793 piped spheres more
+    # (a sphere at the threshold of Eq. (61)). The
     # bounds lie between that and the faults they catch: the contact history of the last
     # re-neighbouring in the checkpoint (before the mend in write_checkpoint) gave 1.2e-4 deg,
     # 1.3e-5 cm and 80 spheres more here; the spin rebuilt from the shell spheres (before

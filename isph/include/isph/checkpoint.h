@@ -13,7 +13,9 @@
 //   /owned_counts         decomposed writers: the rows of each rank, in rank order (rank r's
 //                         owned particles follow ranks 0 .. r-1's), so that a restart at the
 //                         same rank count gives each rank its rows back, in their order
-//   /moving_walls_*       per block first_id, count, added_mass; force per particle (fix isph/wall)
+//   /moving_walls_*       per block first_id, count, added_mass; force per block member (fix
+//                         isph/wall); moving_walls_response_<block>, rows: the added-mass
+//                         solves' last response (their warm start; absent in older files)
 //   attributes on "/": format; scene_real (spacing, h/r0, box lo xyz, box hi xyz) and
 //     scene_integer (dimension, periodic xyz, walls xlo..zhi, wall layers), the scene; time;
 //     ppe_residual; counters (steps, next_id, wall_reflections, particles_added,

@@ -124,11 +124,14 @@ struct SolverState {
   SolveReport last_ppe;                   // for the thermo output of the first restarted step
   // Moving walls (fix isph/wall), one entry per block in the order they were added: the IDs of
   // its particles (first_id, first_id + 1, ...), the last step's pressure force on each, its
-  // added mass; and the water removed where the blocks were placed.
+  // added mass, the last added-mass estimate's response dp (per axis) of each particle of this
+  // state, in its order (0 where the estimate had no PPE row; the next estimate's warm start);
+  // and the water removed where the blocks were placed.
   struct MovingWalls {
     std::int64_t first_id = 0;
     std::vector<Vec3> force;
     Vec3 added_mass;
+    std::vector<Vec3> response;
   };
   std::vector<MovingWalls> moving_walls;
   long removed_by_walls = 0;

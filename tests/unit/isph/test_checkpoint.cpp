@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 namespace {
 
@@ -79,6 +80,57 @@ TEST(Checkpoint, RestartedSolverRepeatsTheStepsBitForBit) {
   });
   EXPECT_EQ(fields, 11);
   EXPECT_EQ(uninterrupted.piezo_head(), restarted.piezo_head());
+  std::filesystem::remove(path);
+}
+
+// A moving-wall block (a caisson's resolved coupling) pushed through the column: its added-mass
+// estimate, whose solves start from the last estimate's response (the checkpoint holds it, one
+// field per block), and its pressure forces continue bit for bit after a restart. Before the
+// response was in the checkpoint the first estimate after the restart started from 0 and its
+// M_a differed at the solves' tolerance (1e-6).
+TEST(Checkpoint, MovingWallsContinueWithTheAddedMassWarmStart) {
+  const double dt = 5e-4;
+  std::vector<isph::Vec3> block, velocity, acceleration;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) block.push_back(isph::Vec3(0.0225 + 0.005 * i, 0.0475 + 0.005 * j, 0.0));
+  velocity.assign(block.size(), isph::Vec3(0.05, 0.02, 0.0));
+  acceleration.assign(block.size(), isph::Vec3());
+  isph::FluidSettings s = scene();
+  s.added_mass_every = 3; // the estimate of step 33 starts from that of step 30, the checkpoint's
+  const auto advance = [&](isph::FluidSolver &fluid, std::size_t handle, std::vector<isph::Vec3> &x) {
+    fluid.step(dt);
+    for (auto &r : x) r += velocity[0] * dt;
+    fluid.move_walls(handle, x, velocity, acceleration);
+  };
+  isph::FluidSolver uninterrupted(s);
+  build(uninterrupted);
+  std::vector<isph::Vec3> xa = block;
+  const std::size_t a = uninterrupted.add_moving_walls(xa);
+  uninterrupted.move_walls(a, xa, velocity, acceleration);
+  for (int k = 0; k < 30; ++k) advance(uninterrupted, a, xa);
+  const std::string path = temporary("walls.h5");
+  isph::write_checkpoint(path, uninterrupted, 30);
+
+  isph::FluidSolver restarted(s);
+  build(restarted);
+  isph::Checkpoint c = isph::read_checkpoint(path, restarted.settings());
+  ASSERT_EQ(c.state.moving_walls.size(), 1u);
+  ASSERT_EQ(c.state.moving_walls[0].response.size(), c.state.particles.size());
+  restarted.restore(std::move(c.state));
+  std::vector<isph::Vec3> xb = xa;
+  const std::size_t b = restarted.add_moving_walls(xb);
+  restarted.move_walls(b, xb, velocity, acceleration);
+  for (int k = 0; k < 6; ++k) {
+    advance(uninterrupted, a, xa);
+    advance(restarted, b, xb);
+  }
+  const isph::Vec3 ma = uninterrupted.wall_added_mass(a), mb = restarted.wall_added_mass(b);
+  EXPECT_GT(ma.x, 0.0);
+  for (int axis = 0; axis < 2; ++axis) EXPECT_EQ(ma[axis], mb[axis]) << "axis " << axis;
+  const auto &fa = uninterrupted.wall_forces(a), &fb = restarted.wall_forces(b);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (std::size_t k = 0; k < fa.size(); ++k) EXPECT_EQ(std::memcmp(&fa[k], &fb[k], sizeof fa[k]), 0);
+  EXPECT_EQ(uninterrupted.particles().pressure, restarted.particles().pressure);
   std::filesystem::remove(path);
 }
 
