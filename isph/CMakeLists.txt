@@ -11,3 +11,10 @@ if(OpenMP_CXX_FOUND)
   target_link_libraries(isph PUBLIC OpenMP::OpenMP_CXX)
 endif()
 set_target_properties(isph PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The pair pass of the surface normals (Eq. (62), terzaghi.cpp) is written for the vectoriser:
+# std::sqrt may set errno only for a negative argument, which a squared distance never is, and
+# the kernel's two pieces are both evaluated and one selected, which the vectoriser does only
+# when it may assume that no floating-point operation traps. Neither option changes a value
+# (IEEE arithmetic as before; no reassociation, no contraction).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/terzaghi.cpp PROPERTIES
+                            COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

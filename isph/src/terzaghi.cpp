@@ -58,6 +58,51 @@ SurfaceNormal surface_normal(std::size_t i, const std::vector<Vec3> &position,
   return out;
 }
 
+namespace {
+// The terms of the pairs (a, b_k), k < m, of surface_normals: with g = grad W(x_b - x_a) and
+// |g|, b's sums (on_*) get -g V_a and |g| V_a, and a's terms (out_*) are g V_b and |g| V_b. No
+// branch and no aliasing (restrict), so that the loop is vectorised; compiled also for AVX2,
+// which the machine's processor picks at run time where it has it (4 pairs at a time instead
+// of 2; the same values: no fused multiply-add).
+__attribute__((target_clones("avx2", "default"))) void pair_terms(const CubicSplineKernel &w, double ax, double ay, double az, double va,
+                const double *__restrict__ bx, const double *__restrict__ by,
+                const double *__restrict__ bz, const double *__restrict__ bv, std::size_t m,
+                double *__restrict__ on_x, double *__restrict__ on_y, double *__restrict__ on_z,
+                double *__restrict__ on_g, double *__restrict__ out_x, double *__restrict__ out_y,
+                double *__restrict__ out_z, double *__restrict__ out_g) {
+  const CubicSplineKernel kernel = w; // a local copy: its constants stay in registers
+  for (std::size_t k = 0; k < m; ++k) {
+    const double dx = bx[k] - ax, dy = by[k] - ay, dz = bz[k] - az;
+    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double factor = kernel.gradient_factor_selected(r);
+    const double gx = dx * factor, gy = dy * factor, gz = dz * factor;
+    const double g_len = std::abs(factor) * r, vb = bv[k];
+    out_x[k] = gx * vb;
+    out_y[k] = gy * vb;
+    out_z[k] = gz * vb;
+    out_g[k] = g_len * vb;
+    on_x[k] -= gx * va;
+    on_y[k] -= gy * va;
+    on_z[k] -= gz * va;
+    on_g[k] += g_len * va;
+  }
+}
+
+// In x[0, m), sorted ascending: b0 += how many are below lo, b1 += how many are at most hi (so
+// [b0, b1) are those in [lo, hi]), counted without a branch.
+__attribute__((target_clones("avx2", "default"))) void count_within(
+    const double *__restrict__ x, std::size_t m, double lo, double hi, std::size_t &b0,
+    std::size_t &b1) {
+  std::size_t below = 0, upto = 0;
+  for (std::size_t k = 0; k < m; ++k) {
+    below += x[k] < lo;
+    upto += x[k] <= hi;
+  }
+  b0 += below;
+  b1 += upto;
+}
+} // namespace
+
 std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
                                            const std::vector<double> &volume,
                                            const std::vector<bool> &piping,
@@ -71,9 +116,12 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
   if (n == 0) return out;
   const double re = w.support(), re2 = re * re;
 
-  // Cells of side >= r_e / 2 over the points' bounding box (a pair within r_e lies at most two
-  // cells apart: 5^3 cells of (r_e/2)^3 hold 27 % of their points within r_e, 3^3 of r_e^3 15 %);
-  // items sorted by cell.
+  // Rows: cells of side >= r_e / 2 across y and z over the points' bounding box (a pair within
+  // r_e lies at most two rows apart), the points of each row sorted along x. For a point a and a
+  // row within the reach, only the points of the row whose x lies within sqrt(r_e^2 - g^2) of
+  // a's are tried, g the distance in y-z from a to the row's band: on the breakwater's mound at
+  // r0 = 1 cm (r_e = 4.8 d) about half of those tried are within r_e, against a quarter for the
+  // points of whole cells.
   constexpr long reach = 2;
   Vec3 lo = position[0], hi = position[0];
   for (const Vec3 &x : position)
@@ -81,87 +129,138 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
       lo[a] = std::min(lo[a], x[a]);
       hi[a] = std::max(hi[a], x[a]);
     }
-  long cells[3];
-  for (int a = 0; a < 3; ++a)
-    cells[a] = std::max(1L, static_cast<long>((hi[a] - lo[a]) / (re / reach)));
+  long cells[3] = {1, 1, 1};
+  double side[3] = {1.0, 1.0, 1.0};
+  for (int a = 1; a < 3; ++a) {
+    const double extent = hi[a] - lo[a];
+    cells[a] = std::max(1L, static_cast<long>(extent / (re / reach)));
+    side[a] = extent > 0.0 ? extent / static_cast<double>(cells[a]) : 1.0;
+  }
   auto cell_coord = [&](const Vec3 &x, int a) {
-    const double extent = hi[a] - lo[a] > 0.0 ? hi[a] - lo[a] : 1.0;
-    const long c = static_cast<long>((x[a] - lo[a]) / extent * cells[a]);
+    const long c = static_cast<long>((x[a] - lo[a]) / side[a]);
     return std::min(std::max(c, 0L), cells[a] - 1);
   };
-  const std::size_t ncell = static_cast<std::size_t>(cells[0] * cells[1] * cells[2]);
-  std::vector<std::size_t> cell_of(n), start(ncell + 1, 0), sorted(n);
+  const std::size_t nrow = static_cast<std::size_t>(cells[1] * cells[2]);
+  std::vector<std::size_t> row_of(n), start(nrow + 1, 0), sorted(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 &x = position[i];
-    cell_of[i] = static_cast<std::size_t>(
-        (cell_coord(x, 2) * cells[1] + cell_coord(x, 1)) * cells[0] + cell_coord(x, 0));
-    ++start[cell_of[i] + 1];
+    row_of[i] = static_cast<std::size_t>(cell_coord(position[i], 2) * cells[1] + cell_coord(position[i], 1));
+    ++start[row_of[i] + 1];
   }
-  for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
+  for (std::size_t c = 0; c < nrow; ++c) start[c + 1] += start[c];
   {
     std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) sorted[fill[cell_of[i]]++] = i;
+    for (std::size_t i = 0; i < n; ++i) sorted[fill[row_of[i]]++] = i;
+    for (std::size_t c = 0; c < nrow; ++c) // along x, ties by index: the same order every call
+      std::sort(sorted.begin() + static_cast<long>(start[c]), sorted.begin() + static_cast<long>(start[c + 1]),
+                [&](std::size_t a, std::size_t b) {
+                  return position[a].x < position[b].x || (position[a].x == position[b].x && a < b);
+                });
   }
 
-  // The points in cell order (positions, volumes, stable flags), so that the cells of one row
-  // along x are one contiguous range.
-  std::vector<Vec3> x(n);
-  std::vector<double> v(n), stable(n);
+  // The points in row order, by component (positions; volumes of the stable points, 0 for the
+  // piping ones, Eq. (63)).
+  std::vector<double> px(n), py(n), pz(n), vs(n);
   std::vector<std::uint8_t> neighbour_only(n);
   for (std::size_t s = 0; s < n; ++s) {
-    x[s] = position[sorted[s]];
-    v[s] = volume[sorted[s]];
-    stable[s] = piping[sorted[s]] ? 0.0 : 1.0;
+    const Vec3 &r = position[sorted[s]];
+    px[s] = r.x;
+    py[s] = r.y;
+    pz[s] = r.z;
+    vs[s] = piping[sorted[s]] ? 0.0 : volume[sorted[s]];
     neighbour_only[s] = sorted[s] >= wanted;
   }
-  std::vector<Vec3> sum_sorted(n);
-  std::vector<double> gross_sorted(n, 0.0);
+  std::vector<double> sx(n, 0.0), sy(n, 0.0), sz(n, 0.0), sg(n, 0.0); // sum and gross, Eq. (62)
   // Each pair (a, b) once: grad W(x_b - x_a) V_b onto a when b is stable, and its opposite
-  // V_a onto b when a is (Eq. 63). Every sum takes its terms in the order of a cell-by-cell
-  // pass over the pairs, so the normals are the same to the last bit whatever the grouping.
+  // V_a onto b when a is (Eq. 63). A pair beyond r_e has a factor of 0 and adds nothing.
+  // For one a the candidates b of a row are contiguous: their terms are computed without a
+  // branch (the compiler vectorises the loop), b's added in place and a's kept in `term`, then
+  // added in the order of b. Every sum takes its terms in the order of a row-by-row pass over
+  // the pairs, so the normals are the same to the last bit whatever the grouping.
+  std::vector<double> tx, ty, tz, tg;
   const auto pairs = [&](std::size_t a, std::size_t b0, std::size_t b1) {
-    const Vec3 xa = x[a];
-    const double va = v[a] * stable[a];
-    const bool a_neighbour_only = neighbour_only[a] != 0;
-    for (std::size_t b = b0; b < b1; ++b) {
-      if (a_neighbour_only && neighbour_only[b]) continue; // neither end's normal is wanted
-      const Vec3 r_ab = x[b] - xa;
-      const double r2 = norm2(r_ab);
-      if (!(r2 < re2)) continue;
-      const double r = std::sqrt(r2);
-      const double factor = w.gradient_factor(r);
-      const Vec3 g = r_ab * factor;
-      const double g_len = std::abs(factor) * r;
-      const double vb = v[b] * stable[b];
-      sum_sorted[a] += g * vb;
-      gross_sorted[a] += g_len * vb;
-      sum_sorted[b] -= g * va;
-      gross_sorted[b] += g_len * va;
+    if (b1 <= b0) return;
+    const std::size_t m = b1 - b0;
+    if (tx.size() < m) {
+      tx.resize(m);
+      ty.resize(m);
+      tz.resize(m);
+      tg.resize(m);
     }
+    pair_terms(w, px[a], py[a], pz[a], vs[a], px.data() + b0, py.data() + b0, pz.data() + b0,
+               vs.data() + b0, m, sx.data() + b0, sy.data() + b0, sz.data() + b0, sg.data() + b0,
+               tx.data(), ty.data(), tz.data(), tg.data());
+    double ux = sx[a], uy = sy[a], uz = sz[a], ug = sg[a];
+    for (std::size_t k = 0; k < m; ++k) {
+      ux += tx[k];
+      uy += ty[k];
+      uz += tz[k];
+      ug += tg[k];
+    }
+    sx[a] = ux;
+    sy[a] = uy;
+    sz[a] = uz;
+    sg[a] = ug;
   };
+  // The bands' gaps are taken a little short (round-off of the binning), so that no pair
+  // within r_e is missed.
+  const double slack = 1e-9 * (re + std::abs(hi.y - lo.y) + std::abs(hi.z - lo.z));
+  // The candidates of a row for a: [b0, b1), the points within `half` of a along x, counted
+  // (without a branch) among the row's points within r_e of a along x, [lo, hi); without the
+  // pairs of two neighbour-only points at either end (neither normal is wanted).
+  const auto window = [&](std::size_t a, std::size_t lo_index, std::size_t hi_index, double half) {
+    std::size_t b0 = lo_index, b1 = lo_index;
+    count_within(px.data() + lo_index, hi_index - lo_index, px[a] - half, px[a] + half, b0, b1);
+    if (neighbour_only[a]) {
+      while (b0 < b1 && neighbour_only[b0]) ++b0;
+      while (b1 > b0 && neighbour_only[b1 - 1]) --b1;
+    }
+    pairs(a, b0, b1);
+  };
+  // The rows "after" a row within the reach: (dy, dz) with dz > 0, or dz = 0 and dy > 0; and
+  // in each the range of points within r_e of a along x, which only moves on as a does along
+  // its own row.
+  std::vector<std::pair<long, long>> after;
+  for (long dz = 0; dz <= reach; ++dz)
+    for (long dy = dz == 0 ? 1 : -reach; dy <= reach; ++dy) after.emplace_back(dy, dz);
+  std::vector<std::size_t> lo_cursor(after.size()), hi_cursor(after.size());
   for (long cz = 0; cz < cells[2]; ++cz)
-    for (long cy = 0; cy < cells[1]; ++cy)
-      for (long cx = 0; cx < cells[0]; ++cx) {
-        const std::size_t c = static_cast<std::size_t>((cz * cells[1] + cy) * cells[0] + cx);
-        const long x0 = std::max(cx - reach, 0L), x1 = std::min(cx + reach, cells[0] - 1);
-        for (std::size_t a = start[c]; a < start[c + 1]; ++a) {
-          // The rest of this cell and the cells after it along x.
-          pairs(a, a + 1, start[c + static_cast<std::size_t>(x1 - cx) + 1]);
-          // The rows "after" this one within the reach.
-          for (long dz = 0; dz <= reach; ++dz)
-            for (long dy = dz == 0 ? 1 : -reach; dy <= reach; ++dy) {
-              const long ny = cy + dy, nz = cz + dz;
-              if (ny < 0 || ny >= cells[1] || nz >= cells[2]) continue;
-              const std::size_t row = static_cast<std::size_t>((nz * cells[1] + ny) * cells[0]);
-              pairs(a, start[row + x0], start[row + x1 + 1]);
-            }
+    for (long cy = 0; cy < cells[1]; ++cy) {
+      const std::size_t row = static_cast<std::size_t>(cz * cells[1] + cy);
+      for (std::size_t j = 0; j < after.size(); ++j) {
+        const long ny = cy + after[j].first, nz = cz + after[j].second;
+        const bool inside = ny >= 0 && ny < cells[1] && nz < cells[2];
+        lo_cursor[j] = hi_cursor[j] = inside ? start[static_cast<std::size_t>(nz * cells[1] + ny)] : 0;
+      }
+      std::size_t own_end = start[row];
+      for (std::size_t a = start[row]; a < start[row + 1]; ++a) {
+        // The rest of this row, to r_e along x.
+        while (own_end < start[row + 1] && px[own_end] <= px[a] + re) ++own_end;
+        std::size_t b1 = own_end;
+        if (neighbour_only[a])
+          while (b1 > a + 1 && neighbour_only[b1 - 1]) --b1;
+        pairs(a, a + 1, std::max(b1, a + 1));
+        for (std::size_t j = 0; j < after.size(); ++j) {
+          const long dy = after[j].first, dz = after[j].second, ny = cy + dy, nz = cz + dz;
+          if (ny < 0 || ny >= cells[1] || nz >= cells[2]) continue;
+          const std::size_t end_other = start[static_cast<std::size_t>(nz * cells[1] + ny) + 1];
+          while (lo_cursor[j] < end_other && px[lo_cursor[j]] < px[a] - re) ++lo_cursor[j];
+          hi_cursor[j] = std::max(hi_cursor[j], lo_cursor[j]);
+          while (hi_cursor[j] < end_other && px[hi_cursor[j]] <= px[a] + re) ++hi_cursor[j];
+          const double gy = dy > 0 ? lo.y + static_cast<double>(ny) * side[1] - py[a]
+                            : dy < 0 ? py[a] - (lo.y + static_cast<double>(ny + 1) * side[1]) : 0.0;
+          const double gz = dz > 0 ? lo.z + static_cast<double>(nz) * side[2] - pz[a] : 0.0;
+          const double ey = std::max(0.0, gy - slack), ez = std::max(0.0, gz - slack);
+          const double g2 = ey * ey + ez * ez;
+          if (!(g2 < re2)) continue;
+          window(a, lo_cursor[j], hi_cursor[j], std::sqrt(re2 - g2) + slack);
         }
       }
+    }
   std::vector<Vec3> sum(n);
   std::vector<double> gross(n, 0.0);
   for (std::size_t s = 0; s < n; ++s) {
-    sum[sorted[s]] = sum_sorted[s];
-    gross[sorted[s]] = gross_sorted[s];
+    sum[sorted[s]] = Vec3(sx[s], sy[s], sz[s]);
+    gross[sorted[s]] = sg[s];
   }
   for (std::size_t i = 0; i < wanted; ++i) {
     SurfaceNormal &o = out[i];

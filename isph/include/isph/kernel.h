@@ -41,6 +41,16 @@ public:
 
   Vec3 gradient(const Vec3 &r_ij, double r) const { return r_ij * gradient_factor(r); }
 
+  // gradient_factor(r) with both pieces evaluated and one selected, no branch: the same value,
+  // for loops over many pairs that the compiler vectorises (at r = 0 the unused outer piece is
+  // inf and discarded).
+  double gradient_factor_selected(double r) const {
+    const double q = r * inv_h_, t = 2.0 - q;
+    const double inner = sigma_ * inv_h_ * inv_h_ * (3.0 - 2.25 * q);
+    const double outer = sigma_ * inv_h_ * 0.75 * t * t / r;
+    return q < 1.0 ? inner : q < 2.0 ? outer : 0.0;
+  }
+
   // The same kernel with another smoothing length h (a pair's h_ij, see Neighbourhood).
   double value(double r, double h) const {
     const double scale = h_ / h, q = r / h;

@@ -329,6 +329,43 @@ TEST(TerzaghiSurfaceNormal, AllAtOnceMatchesOneByOne) {
   }
 }
 
+// The row pass of surface_normals (rows across y-z, points sorted along x, each row's
+// candidates within r_e of a along x) on a random packing at the breakwater's ratio r_e = 4.8 d
+// (r0 = 1 cm, d = 0.5 cm), many rows deep: against brute force, with points that share an x
+// (ties in the rows' order) and whole rows of neighbour-only points.
+TEST(TerzaghiSurfaceNormal, RowPassMatchesBruteForceOnARandomPacking) {
+  const CubicSplineKernel w(3, 2.4 * d); // h = 1.2 r0 with r0 = 2 d
+  unsigned state = 2024u;
+  auto uniform = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return (state >> 8) / double(1u << 24);
+  };
+  const std::size_t n = 2500, wanted = 1800;
+  std::vector<Vec3> position;
+  std::vector<double> volume;
+  std::vector<bool> piping;
+  for (std::size_t s = 0; s < n; ++s) {
+    Vec3 x(24.0 * d * uniform(), 10.0 * d * uniform(), 8.0 * d * uniform());
+    if (s % 50 == 1) x.x = position.back().x; // a tie along x
+    if (s >= wanted) x.y += 10.0 * d;          // the neighbour-only points: a band beside
+    position.push_back(x);
+    volume.push_back(sphere_volume * (0.5 + uniform()));
+    piping.push_back(uniform() < 0.15);
+  }
+  const auto all = isph::surface_normals(position, volume, piping, w, 0.15, wanted);
+  std::size_t defined = 0;
+  for (std::size_t s = 0; s < wanted; ++s) {
+    const auto one = isph::surface_normal(s, position, volume, piping, w, isph::all_candidates(n), 0.15);
+    ASSERT_EQ(all[s].defined, one.defined) << s;
+    defined += one.defined;
+    // The same terms summed in another order: 1e-12 is round-off (sums of ~500 terms).
+    EXPECT_NEAR(all[s].resultant, one.resultant, 1e-12) << s;
+    EXPECT_NEAR(norm(all[s].normal - one.normal), 0.0, 1e-12) << s;
+  }
+  EXPECT_GT(defined, 0u);
+  EXPECT_LT(defined, wanted);
+}
+
 // ---- One step of the model
 
 TEST(TerzaghiUpdate, UpwardSeepageThroughAColumnOfSpheres) {
