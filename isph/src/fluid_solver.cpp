@@ -23,6 +23,10 @@
 // stays 1.02 r0 and the force stays within 3 % of the buoyancy.
 #include "isph/fluid_solver.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include "isph/operators.h"
 #include "isph/porous_resistance.h"
 
@@ -478,19 +482,42 @@ void FluidSolver::compute_porosity() {
   const double floor = std::max(s.porosity_min, grains ? grain_options_.porosity_floor : 0.0);
   const double scale = grains ? grain_options_.solid_scale : 1.0;
   const Neighbourhood nb = neighbourhood();
-#pragma omp parallel for schedule(static)
+  int threads = 1;
+#ifdef _OPENMP
+  threads = omp_get_max_threads();
+#endif
+  if (grains) { // the pairs, for couple_grains
+    solid_pairs_.resize(static_cast<std::size_t>(threads));
+    for (auto &buffer : solid_pairs_) buffer.clear();
+    solid_pairs_thread_.assign(n, 0);
+    solid_pairs_begin_.assign(n, 0);
+    solid_pairs_end_.assign(n, 0);
+  }
+#pragma omp parallel for schedule(static) num_threads(threads)
   for (std::size_t i = 0; i < n; ++i) {
     if (particles_.kind[i] != Kind::fluid) continue;
     double solid = 0.0, diameter = 0.0;
     Vec3 velocity;
     double packed = 0.0; // the solid fraction of Eq. (32), the grains' share scaled by c
+    int thread = 0;
+#ifdef _OPENMP
+    thread = omp_get_thread_num();
+#endif
+    std::vector<SolidPair> *pairs = grains ? &solid_pairs_[static_cast<std::size_t>(thread)] : nullptr;
+    if (pairs) {
+      solid_pairs_thread_[i] = static_cast<std::uint32_t>(thread);
+      solid_pairs_begin_[i] = pairs->size();
+    }
     solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
-      const double w = solids_.volume[k] * own_W(i, norm(r));
+      const double W = own_W(i, norm(r));
+      if (pairs) pairs->push_back({k, W});
+      const double w = solids_.volume[k] * W;
       solid += w;
       packed += k < zone_points_ ? w : scale * w;
       diameter += w * solids_.diameter[k];
       velocity += solids_.velocity[k] * w;
     });
+    if (pairs) solid_pairs_end_[i] = pairs->size();
     double wall = 0.0;
     for (auto k = neighbours_.begin(i); k < neighbours_.end(i); ++k) {
       const auto j = neighbours_[k];
@@ -508,6 +535,7 @@ void FluidSolver::compute_porosity() {
       packing_porosity_[i] = std::clamp(unfloored, 0.0, 1.0);
     }
   }
+  if (grains) solid_pairs_step_ = steps_;
   if (decomposition_) decomposition_->update_ghosts(particles_.porosity, particles_.grain_diameter);
   // A wall particle stands in for the medium next to it: the kernel average of its water
   // neighbours' porosity (see Neighbourhood::mass).
@@ -2076,6 +2104,9 @@ void FluidSolver::couple_grains() {
   const bool heads = hydraulic_gradient_.size() == particles_.size();
   const std::size_t n = owned(); // decomposed: every rank holds all grains, its own water
   const auto &kind = particles_.kind;
+  // This step's compute_porosity ran at the positions of now (the positions move after this,
+  // Eq. (30)) and for these particles.
+  const bool cached = solid_pairs_step_ == steps_ && solid_pairs_begin_.size() == n;
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] == Kind::fluid) {
       const double eps_i = particles_.porosity[i];
@@ -2084,10 +2115,9 @@ void FluidSolver::couple_grains() {
       const Vec3 on_solids = u * (particles_.mass[i] * resistance_[i]); // water on solids
       const double share = solid_weight_[i] > 0.0 ? 1.0 / solid_weight_[i] : 0.0;
       double grain_weight = 0.0;
-      solid_bins_.for_each_near(particles_.position[i], [&](std::uint32_t k, const Vec3 &r) {
+      const auto add = [&](std::uint32_t k, double W) {
         if (k < zone_points_) return;
         const std::size_t g = k - zone_points_;
-        const double W = own_W(i, norm(r));
         grain_weight += solids_.volume[k] * W;
         if (pairwise) {
           const Vec3 f = on_solids * (solids_.volume[k] * W * share);
@@ -2104,7 +2134,14 @@ void FluidSolver::couple_grains() {
           head_gradient[g] += hydraulic_gradient_[i] * w;
           head[g] += piezo_head_[i] * w;
         }
-      });
+      };
+      if (cached) { // the pairs compute_porosity found at these positions, in its order
+        const auto &pairs = solid_pairs_[solid_pairs_thread_[i]];
+        for (std::size_t q = solid_pairs_begin_[i]; q < solid_pairs_end_[i]; ++q) add(pairs[q].solid, pairs[q].W);
+      } else {
+        solid_bins_.for_each_near(particles_.position[i],
+                                  [&](std::uint32_t k, const Vec3 &r) { add(k, own_W(i, norm(r))); });
+      }
       if (!pairwise) c.reaction -= on_solids * (share * grain_weight);
     } else if (neighbours_.end(i) > neighbours_.begin(i)) { // a wall next to water
       const double volume = s.particle_volume();

@@ -377,6 +377,17 @@ private:
   std::vector<double> solid_weight_;    // sum_k V_sk W_ik over all solids
   std::vector<Vec3> solid_velocity_;    // v_s seen by water particle i: V_s W-weighted mean
   std::vector<double> packing_porosity_; // Eq. (32) with solid_scale, before any floor
+  // The (solid, W_ik) pairs that compute_porosity found for each water particle i, in its visit
+  // order: couple_grains, at the same positions later in the step, reads them instead of
+  // searching again (grain scenes). Each thread's block of particles has its own buffer.
+  struct SolidPair {
+    std::uint32_t solid;
+    double W;
+  };
+  std::vector<std::vector<SolidPair>> solid_pairs_;
+  std::vector<std::uint32_t> solid_pairs_thread_;
+  std::vector<std::size_t> solid_pairs_begin_, solid_pairs_end_;
+  long solid_pairs_step_ = -1; // steps_ when they were found (-1: none)
   std::vector<std::uint8_t> floored_;    // porosity_rate: Eq. (32) below the floor at i
   std::vector<Vec3> solid_flux_;         // porosity_rate: (1 - eps_i) v_si
   struct RateEntry {
