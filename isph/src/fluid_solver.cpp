@@ -503,7 +503,7 @@ void FluidSolver::compute_porosity() {
 #ifdef _OPENMP
     thread = omp_get_thread_num();
 #endif
-    std::vector<SolidPair> *pairs = grains ? &solid_pairs_[static_cast<std::size_t>(thread)] : nullptr;
+    auto *pairs = grains ? &solid_pairs_[static_cast<std::size_t>(thread)] : nullptr;
     if (pairs) {
       solid_pairs_thread_[i] = static_cast<std::uint32_t>(thread);
       solid_pairs_begin_[i] = pairs->size();
@@ -2137,7 +2137,8 @@ void FluidSolver::couple_grains() {
       };
       if (cached) { // the pairs compute_porosity found at these positions, in its order
         const auto &pairs = solid_pairs_[solid_pairs_thread_[i]];
-        for (std::size_t q = solid_pairs_begin_[i]; q < solid_pairs_end_[i]; ++q) add(pairs[q].solid, pairs[q].W);
+        for (std::size_t q = solid_pairs_begin_[i]; q < solid_pairs_end_[i]; ++q)
+          add(pairs[q].solid, pairs[q].W);
       } else {
         solid_bins_.for_each_near(particles_.position[i],
                                   [&](std::uint32_t k, const Vec3 &r) { add(k, own_W(i, norm(r))); });

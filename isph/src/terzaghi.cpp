@@ -64,12 +64,13 @@ namespace {
 // branch and no aliasing (restrict), so that the loop is vectorised; compiled also for AVX2,
 // which the machine's processor picks at run time where it has it (4 pairs at a time instead
 // of 2; the same values: no fused multiply-add).
-__attribute__((target_clones("avx2", "default"))) void pair_terms(const CubicSplineKernel &w, double ax, double ay, double az, double va,
-                const double *__restrict__ bx, const double *__restrict__ by,
-                const double *__restrict__ bz, const double *__restrict__ bv, std::size_t m,
-                double *__restrict__ on_x, double *__restrict__ on_y, double *__restrict__ on_z,
-                double *__restrict__ on_g, double *__restrict__ out_x, double *__restrict__ out_y,
-                double *__restrict__ out_z, double *__restrict__ out_g) {
+__attribute__((target_clones("avx2", "default"))) void pair_terms(
+    const CubicSplineKernel &w, double ax, double ay, double az, double va,
+    const double *__restrict__ bx, const double *__restrict__ by, const double *__restrict__ bz,
+    const double *__restrict__ bv, std::size_t m, double *__restrict__ on_x,
+    double *__restrict__ on_y, double *__restrict__ on_z, double *__restrict__ on_g,
+    double *__restrict__ out_x, double *__restrict__ out_y, double *__restrict__ out_z,
+    double *__restrict__ out_g) {
   const CubicSplineKernel kernel = w; // a local copy: its constants stay in registers
   for (std::size_t k = 0; k < m; ++k) {
     const double dx = bx[k] - ax, dy = by[k] - ay, dz = bz[k] - az;
@@ -120,8 +121,8 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
   // r_e lies at most two rows apart), the points of each row sorted along x. For a point a and a
   // row within the reach, only the points of the row whose x lies within sqrt(r_e^2 - g^2) of
   // a's are tried, g the distance in y-z from a to the row's band: on the breakwater's mound at
-  // r0 = 1 cm (r_e = 4.8 d) about half of those tried are within r_e, against a quarter for the
-  // points of whole cells.
+  // r0 = 1 cm (r_e = 4.8 d) 54 % of those tried are within r_e, against 24 % for the points of
+  // whole cells of r_e / 2 (README, "Speed").
   constexpr long reach = 2;
   Vec3 lo = position[0], hi = position[0];
   for (const Vec3 &x : position)
@@ -143,18 +144,21 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
   const std::size_t nrow = static_cast<std::size_t>(cells[1] * cells[2]);
   std::vector<std::size_t> row_of(n), start(nrow + 1, 0), sorted(n);
   for (std::size_t i = 0; i < n; ++i) {
-    row_of[i] = static_cast<std::size_t>(cell_coord(position[i], 2) * cells[1] + cell_coord(position[i], 1));
+    const Vec3 &x = position[i];
+    row_of[i] = static_cast<std::size_t>(cell_coord(x, 2) * cells[1] + cell_coord(x, 1));
     ++start[row_of[i] + 1];
   }
   for (std::size_t c = 0; c < nrow; ++c) start[c + 1] += start[c];
   {
     std::vector<std::size_t> fill(start.begin(), start.end() - 1);
     for (std::size_t i = 0; i < n; ++i) sorted[fill[row_of[i]]++] = i;
-    for (std::size_t c = 0; c < nrow; ++c) // along x, ties by index: the same order every call
-      std::sort(sorted.begin() + static_cast<long>(start[c]), sorted.begin() + static_cast<long>(start[c + 1]),
-                [&](std::size_t a, std::size_t b) {
-                  return position[a].x < position[b].x || (position[a].x == position[b].x && a < b);
-                });
+    // Along x, ties by index: the same order every call.
+    const auto along_x = [&](std::size_t a, std::size_t b) {
+      return position[a].x < position[b].x || (position[a].x == position[b].x && a < b);
+    };
+    for (std::size_t c = 0; c < nrow; ++c)
+      std::sort(sorted.begin() + static_cast<long>(start[c]),
+                sorted.begin() + static_cast<long>(start[c + 1]), along_x);
   }
 
   // The points in row order, by component (positions; volumes of the stable points, 0 for the
@@ -173,9 +177,10 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
   // Each pair (a, b) once: grad W(x_b - x_a) V_b onto a when b is stable, and its opposite
   // V_a onto b when a is (Eq. 63). A pair beyond r_e has a factor of 0 and adds nothing.
   // For one a the candidates b of a row are contiguous: their terms are computed without a
-  // branch (the compiler vectorises the loop), b's added in place and a's kept in `term`, then
-  // added in the order of b. Every sum takes its terms in the order of a row-by-row pass over
-  // the pairs, so the normals are the same to the last bit whatever the grouping.
+  // branch (pair_terms, vectorised), b's added in place and a's kept in t*, then added to a's
+  // sums in the order of b (one by one: the order does not depend on the vector width). Every
+  // sum takes its terms in the order of a row-by-row pass over the pairs, so the normals are
+  // the same to the last bit whatever the grouping.
   std::vector<double> tx, ty, tz, tg;
   const auto pairs = [&](std::size_t a, std::size_t b0, std::size_t b1) {
     if (b1 <= b0) return;
@@ -229,7 +234,8 @@ std::vector<SurfaceNormal> surface_normals(const std::vector<Vec3> &position,
       for (std::size_t j = 0; j < after.size(); ++j) {
         const long ny = cy + after[j].first, nz = cz + after[j].second;
         const bool inside = ny >= 0 && ny < cells[1] && nz < cells[2];
-        lo_cursor[j] = hi_cursor[j] = inside ? start[static_cast<std::size_t>(nz * cells[1] + ny)] : 0;
+        const std::size_t first = inside ? start[static_cast<std::size_t>(nz * cells[1] + ny)] : 0;
+        lo_cursor[j] = hi_cursor[j] = first;
       }
       std::size_t own_end = start[row];
       for (std::size_t a = start[row]; a < start[row + 1]; ++a) {
