@@ -37,6 +37,8 @@ void PointBins::build(const std::vector<Vec3> &points, const Box &box, double ra
   sorted_.resize(points.size());
   std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
   for (std::size_t i = 0; i < points.size(); ++i) sorted_[fill[cell_of[i]]++] = static_cast<std::uint32_t>(i);
+  sorted_points_.resize(points.size());
+  for (std::size_t s = 0; s < points.size(); ++s) sorted_points_[s] = points[sorted_[s]];
 }
 
 } // namespace isph

@@ -48,6 +48,7 @@ private:
   Vec3 lo_, size_;
   int cells_[3] = {1, 1, 1};
   std::vector<std::uint32_t> start_, sorted_;
+  std::vector<Vec3> sorted_points_; // the points in cell order (a query reads them in sequence)
 };
 
 template <class Visit> void PointBins::for_each_near(const Vec3 &x, Visit &&visit) const {
@@ -72,9 +73,8 @@ template <class Visit> void PointBins::for_each_near(const Vec3 &x, Visit &&visi
         const std::size_t cell =
             (static_cast<std::size_t>(cells[2][iz]) * cells_[1] + cells[1][iy]) * cells_[0] + cells[0][ix];
         for (std::uint32_t s = start_[cell]; s < start_[cell + 1]; ++s) {
-          const std::uint32_t p = sorted_[s];
-          const Vec3 r = box_.minimum_image((*points_)[p] - x);
-          if (norm2(r) < radius2_) visit(p, r);
+          const Vec3 r = box_.minimum_image(sorted_points_[s] - x);
+          if (norm2(r) < radius2_) visit(sorted_[s], r);
         }
       }
 }
