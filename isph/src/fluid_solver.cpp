@@ -2104,9 +2104,10 @@ void FluidSolver::couple_grains() {
   const bool heads = hydraulic_gradient_.size() == particles_.size();
   const std::size_t n = owned(); // decomposed: every rank holds all grains, its own water
   const auto &kind = particles_.kind;
-  // This step's compute_porosity ran at the positions of now (the positions move after this,
-  // Eq. (30)) and for these particles.
-  const bool cached = solid_pairs_step_ == steps_ && solid_pairs_begin_.size() == n;
+  // The pairs of this step's compute_porosity, at the positions of now (they move after this,
+  // Eq. (30)), for these particles.
+  if (solid_pairs_step_ != steps_ || solid_pairs_begin_.size() != n)
+    throw std::logic_error("isph: couple_grains without this step's compute_porosity");
   for (std::size_t i = 0; i < n; ++i) {
     if (kind[i] == Kind::fluid) {
       const double eps_i = particles_.porosity[i];
@@ -2135,14 +2136,8 @@ void FluidSolver::couple_grains() {
           head[g] += piezo_head_[i] * w;
         }
       };
-      if (cached) { // the pairs compute_porosity found at these positions, in its order
-        const auto &pairs = solid_pairs_[solid_pairs_thread_[i]];
-        for (std::size_t q = solid_pairs_begin_[i]; q < solid_pairs_end_[i]; ++q)
-          add(pairs[q].solid, pairs[q].W);
-      } else {
-        solid_bins_.for_each_near(particles_.position[i],
-                                  [&](std::uint32_t k, const Vec3 &r) { add(k, own_W(i, norm(r))); });
-      }
+      const auto &pairs = solid_pairs_[solid_pairs_thread_[i]]; // in compute_porosity's order
+      for (std::size_t q = solid_pairs_begin_[i]; q < solid_pairs_end_[i]; ++q) add(pairs[q].solid, pairs[q].W);
       if (!pairwise) c.reaction -= on_solids * (share * grain_weight);
     } else if (neighbours_.end(i) > neighbours_.begin(i)) { // a wall next to water
       const double volume = s.particle_volume();

@@ -13,7 +13,6 @@ int PointBins::cell_index(int a, double coordinate) const {
 
 void PointBins::build(const std::vector<Vec3> &points, const Box &box, double radius,
                       const Vec3 &grid_lo, const Vec3 &grid_hi) {
-  points_ = &points;
   box_ = box;
   radius2_ = radius * radius;
   for (int a = 0; a < 3; ++a) {

@@ -42,7 +42,6 @@ public:
 
 private:
   int cell_index(int a, double coordinate) const;
-  const std::vector<Vec3> *points_ = nullptr;
   Box box_;
   double radius2_ = 0.0;
   Vec3 lo_, size_;
@@ -52,7 +51,7 @@ private:
 };
 
 template <class Visit> void PointBins::for_each_near(const Vec3 &x, Visit &&visit) const {
-  if (!points_ || points_->empty()) return;
+  if (sorted_points_.empty()) return;
   // Up to three distinct cells per axis (fewer on a short periodic axis or at a bounded edge).
   int cells[3][3], count[3];
   for (int a = 0; a < 3; ++a) {
