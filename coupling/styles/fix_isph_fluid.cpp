@@ -964,26 +964,43 @@ void FixIsphFluid::print_progress() {
 }
 
 // Where the fluid's time went since the start, printed after each run (benchmarks parse it).
-// The coupling fixes' share (their before/after calls: gathering the atoms, Terzaghi's test),
-// the moving walls' added-mass solves and, decomposed, the ranks' communication (inside the
-// stages) are printed only where the scene has them. Rank 0's times.
+// The porosity (Eq. (32), with the grains' pairs the coupling reads), the coupling fixes' share
+// (their before/after calls: gathering the atoms, Terzaghi's test), the moving walls' added-mass
+// solves and, decomposed, the ranks' communication (inside the stages) are printed only where the
+// scene has them. Rank 0's times.
 void FixIsphFluid::post_run() {
   if (comm->me != 0) return;
   const auto t = solver_->stage_times();
   const double total = wall_seconds_ > 0.0 ? wall_seconds_ : 1.0;
-  const double rest = wall_seconds_ - t.neighbours - t.density - t.predictor - t.assembly -
-                      t.solve - t.corrector - t.added_mass - coupling_seconds_;
+  // Each stage as it is timed, whether the scene has it or not (the porosity's call returns at
+  // once without solids, the couplers' loop is empty without couplers); rest is what the stages
+  // printed leave, so that the printed figures add up to the total.
+  const struct {
+    const char *name;
+    double seconds;
+    bool shown;
+  } timed[] = {{"neighbours", t.neighbours, true},
+               {"porosity", t.porosity, solver_->effect_runs().porosity > 0},
+               {"density", t.density, true},
+               {"predictor", t.predictor, true},
+               {"ppe_assembly", t.assembly, true},
+               {"ppe_solve", t.solve, true},
+               {"corrector", t.corrector, true},
+               {"added_mass", t.added_mass, solver_->has_moving_walls()},
+               {"coupling", coupling_seconds_, !couplers_.empty()}};
   const auto stage = [total](const char *name, double seconds) {
     char text[96];
     std::snprintf(text, sizeof text, "%s %.6g s (%.1f%%)", name, seconds, 100 * seconds / total);
     return std::string(text);
   };
-  std::string stages = stage("neighbours", t.neighbours) + ", " + stage("density", t.density) + ", " +
-                       stage("predictor", t.predictor) + ", " + stage("ppe_assembly", t.assembly) +
-                       ", " + stage("ppe_solve", t.solve) + ", " + stage("corrector", t.corrector);
-  if (solver_->has_moving_walls()) stages += ", " + stage("added_mass", t.added_mass);
-  if (!couplers_.empty()) stages += ", " + stage("coupling", coupling_seconds_);
-  stages += ", " + stage("rest", rest);
+  std::string stages;
+  double rest = wall_seconds_;
+  for (const auto &s : timed) {
+    if (!s.shown) continue;
+    stages += stage(s.name, s.seconds) + ", ";
+    rest -= s.seconds;
+  }
+  stages += stage("rest", rest);
   if (solver_->decomposed()) stages += ", of which in the stages " + stage("halo", t.halo);
   char line[1024];
   std::snprintf(line, sizeof line, "fix isph/fluid timing: %ld fluid steps, %.6g s; %s; ppe_iterations_mean %.2f\n",

@@ -2525,7 +2525,9 @@ StepReport FluidSolver::step(double dt) {
   times_.neighbours += seconds_since(t0);
   // 2. Porosity, Eq. (32), from the solids (fixed zones); skipped where the scene has none.
   if (!prepared_) prepare();
+  t0 = Clock::now();
   compute_porosity();
+  times_.porosity += seconds_since(t0);
   // 3. Apparent density <rho_hat>, the stabilization term's measure of compression.
   t0 = Clock::now();
   compute_density();

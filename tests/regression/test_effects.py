@@ -4,10 +4,14 @@ zero for it, and one that names it must show it run. The resolved settings print
 must list exactly the effects the scene names (porosity, drag, turbulence, wall coupling,
 Terzaghi, level control)."""
 import re
+import sys
 
 import pytest
 
 from conftest import ROOT, run_script
+
+sys.path.insert(0, str(ROOT / "scripts"))
+from thermo import read_timing  # noqa: E402
 
 EFFECTS = ("porosity", "resistance", "piezo_head", "grains", "porosity_rate", "moving_walls", "turbulence",
            "level_control")
@@ -71,3 +75,11 @@ def test_only_named_effects_run(isphdem, tmp_path, case, variables, named):
             assert runs[effect] > 0, f"{case}: {effect} named but never ran"
         else:
             assert runs[effect] == 0, f"{case}: {effect} ran {runs[effect]} times unasked"
+    # The timing line (the benchmarks read it) has a stage for the porosity and one for the
+    # added mass where the scene has them, and its stages add up to the fluid's time (halo is a
+    # part of the stages; each figure printed to 6 digits).
+    timing = read_timing(log)
+    stages = {name: t for name, t in timing["stages_s"].items() if name != "halo"}
+    assert ("porosity" in stages) == ("porosity" in named)
+    assert ("added_mass" in stages) == ("moving_walls" in named)
+    assert sum(stages.values()) == pytest.approx(timing["fluid_s"], rel=1e-5)

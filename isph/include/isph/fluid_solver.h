@@ -98,6 +98,7 @@ struct StageTimes {
   double neighbours = 0.0, density = 0.0, predictor = 0.0, assembly = 0.0, solve = 0.0,
          corrector = 0.0;
   double added_mass = 0.0; // the moving walls' added-mass solves (estimate_added_mass)
+  double porosity = 0.0;   // Eq. (32) from the solids and the grains' pairs (compute_porosity)
   // Decomposed runs: the ghost exchanges, migration and reductions, waits for slower ranks
   // included; spent inside the stages above (not the PPE backends' own communication).
   double halo = 0.0;
